@@ -1,0 +1,21 @@
+"""gearjax: a differentiable JAX model of spur-gear-pair dynamics with sliding friction.
+
+Importing gearjax turns on JAX's float64 mode (``jax_enable_x64``): transmission errors are
+micrometres on top of metre-scale geometry, and single precision is not enough for them.
+"""
+
+import jax as _jax
+
+_jax.config.update("jax_enable_x64", True)
+
+from .errors import GearInputError as GearInputError  # noqa: E402
+from .errors import GeometryError as GeometryError  # noqa: E402
+from .gearfile import load_pair as load_pair  # noqa: E402
+from .gearfile import load_preset as load_preset  # noqa: E402
+from .gearfile import preset_names as preset_names  # noqa: E402
+from .geometry import Gear as Gear  # noqa: E402
+from .geometry import GearPair as GearPair  # noqa: E402
+from .geometry import geometry_summary as geometry_summary  # noqa: E402
+from .geometry import make_pair as make_pair  # noqa: E402
+
+__version__ = "0.1.0"

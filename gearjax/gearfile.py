@@ -1,0 +1,164 @@
+"""Gear definition files (TOML) and the built-in presets.
+
+Layout (``README.md`` gives the full key list)::
+
+    name = "NASA-ART"
+    [mesh]      diametral_pitch | module, pressure_angle, center_distance (optional)
+    [pinion]    teeth, outside_diameter, root_diameter, face_width, rim_diameter, inertia,
+                tooth_thickness | profile_shift (optional), mass (optional, not used)
+    [gear]      same keys as [pinion]
+    [material]  youngs_modulus, poisson_ratio, density (optional, not used)
+    [operating] input_torque (optional default torque)
+
+Each dimensional value is a string with units, parsed by pint, or a bare number in SI units.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+from .errors import GearInputError
+from .geometry import GearPair, make_pair
+from .units import parse_quantity
+
+_GEAR_KEYS = {
+    "teeth": None,
+    "outside_diameter": "length",
+    "root_diameter": "length",
+    "face_width": "length",
+    "rim_diameter": "length",
+    "inertia": "inertia",
+}
+_GEAR_OPTIONAL = {"tooth_thickness": "length", "profile_shift": "dimensionless", "mass": "mass"}
+_SECTIONS = {"name", "mesh", "pinion", "gear", "material", "operating"}
+
+
+@dataclass(frozen=True)
+class PairFile:
+    """A loaded gear file: the validated pair and the optional operating data (SI)."""
+
+    pair: GearPair
+    input_torque: float | None = None
+    source: str = ""
+
+
+def preset_names() -> list[str]:
+    """Names of the built-in presets (``nasa-art``, ...)."""
+    folder = resources.files("gearjax") / "presets"
+    return sorted(p.name.removesuffix(".toml") for p in folder.iterdir() if p.name.endswith(".toml"))
+
+
+def load_preset(name: str) -> PairFile:
+    """Load a built-in preset by name (case-insensitive)."""
+    names = preset_names()
+    key = name.lower()
+    if key not in names:
+        raise GearInputError("preset", name, f"unknown preset; choose one of {', '.join(names)}")
+    text = (resources.files("gearjax") / "presets" / f"{key}.toml").read_text()
+    return parse_pair(tomllib.loads(text), source=f"preset {key}")
+
+
+def load_pair(path: str | Path) -> PairFile:
+    """Load and validate a gear file."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as err:
+        raise GearInputError("pair file", str(path), f"cannot be read ({err.strerror})") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise GearInputError("pair file", str(path), f"is not valid TOML ({err})") from None
+    return parse_pair(data, source=str(path), default_name=path.stem)
+
+
+def _section(data: dict, name: str, required: bool = True) -> dict:
+    if name not in data:
+        if required:
+            raise GearInputError(name, None, f"missing section [{name}]")
+        return {}
+    section = data[name]
+    if not isinstance(section, dict):
+        raise GearInputError(name, section, f"must be a table [{name}]")
+    return section
+
+
+def _no_unknown(prefix: str, section: dict, allowed: set[str]) -> None:
+    for key in section:
+        if key not in allowed:
+            raise GearInputError(f"{prefix}.{key}", section[key],
+                                 f"unknown key; allowed: {', '.join(sorted(allowed))}")
+
+
+def _required(prefix: str, section: dict, key: str):
+    if key not in section:
+        raise GearInputError(f"{prefix}.{key}", None, "missing required key")
+    return section[key]
+
+
+def parse_pair(data: dict, source: str = "", default_name: str = "gear pair") -> PairFile:
+    """Build a validated pair from the parsed TOML dict of a gear file."""
+    for key in data:
+        if key not in _SECTIONS:
+            raise GearInputError(key, data[key],
+                                 f"unknown key; allowed: {', '.join(sorted(_SECTIONS))}")
+    name = data.get("name", default_name)
+    if not isinstance(name, str):
+        raise GearInputError("name", name, "must be a string")
+
+    mesh = _section(data, "mesh")
+    _no_unknown("mesh", mesh, {"diametral_pitch", "module", "pressure_angle", "center_distance"})
+    if ("module" in mesh) == ("diametral_pitch" in mesh):
+        raise GearInputError("mesh.module", mesh.get("module"),
+                             "give exactly one of mesh.module or mesh.diametral_pitch")
+    if "module" in mesh:
+        module = parse_quantity("mesh.module", mesh["module"], "length")
+    else:
+        pitch = parse_quantity("mesh.diametral_pitch", mesh["diametral_pitch"], "inverse_length")
+        if pitch <= 0:
+            raise GearInputError("mesh.diametral_pitch", mesh["diametral_pitch"],
+                                 "must be greater than zero")
+        module = 1.0 / pitch
+    pressure_angle = parse_quantity("mesh.pressure_angle",
+                                    _required("mesh", mesh, "pressure_angle"), "angle")
+    center_distance = None
+    if "center_distance" in mesh:
+        center_distance = parse_quantity("mesh.center_distance", mesh["center_distance"], "length")
+
+    gears = {}
+    for label in ("pinion", "gear"):
+        section = _section(data, label)
+        _no_unknown(label, section, set(_GEAR_KEYS) | set(_GEAR_OPTIONAL))
+        values = {}
+        for key, dim in _GEAR_KEYS.items():
+            raw = _required(label, section, key)
+            values[key] = raw if dim is None else parse_quantity(f"{label}.{key}", raw, dim)
+        for key, dim in _GEAR_OPTIONAL.items():
+            if key in section:
+                values[key] = parse_quantity(f"{label}.{key}", section[key], dim)
+        values.pop("mass", None)  # informational only: the torsional model uses the inertia
+        gears[label] = values
+
+    material = _section(data, "material")
+    _no_unknown("material", material, {"youngs_modulus", "poisson_ratio", "density"})
+    youngs = parse_quantity("material.youngs_modulus",
+                            _required("material", material, "youngs_modulus"), "pressure")
+    poisson = parse_quantity("material.poisson_ratio",
+                             _required("material", material, "poisson_ratio"), "dimensionless")
+    if "density" in material:
+        parse_quantity("material.density", material["density"], "density")
+
+    operating = _section(data, "operating", required=False)
+    _no_unknown("operating", operating, {"input_torque"})
+    torque = None
+    if "input_torque" in operating:
+        torque = parse_quantity("operating.input_torque", operating["input_torque"], "torque")
+
+    pair = make_pair(
+        pinion=gears["pinion"], gear=gears["gear"], module=module, pressure_angle=pressure_angle,
+        center_distance=center_distance, youngs_modulus=youngs, poisson_ratio=poisson, name=name,
+    )
+    return PairFile(pair=pair, input_torque=torque, source=source)
