@@ -41,7 +41,8 @@ def _cmd_geometry(args) -> None:
         ("teeth (pinion / gear)", f"{summary['pinion_teeth']} / {summary['gear_teeth']}"),
         ("module", _mm(summary["module_m"])),
         ("pressure angle (reference / operating)",
-         f"{summary['pressure_angle_deg']:.4f} / {summary['operating_pressure_angle_deg']:.4f} deg"),
+         f"{summary['pressure_angle_deg']:.4f} / "
+         f"{summary['operating_pressure_angle_deg']:.4f} deg"),
         ("centre distance", _mm(summary["center_distance_m"])),
         ("base radii (pinion / gear)",
          f"{_mm(summary['pinion_base_radius_m'])} / {_mm(summary['gear_base_radius_m'])}"),

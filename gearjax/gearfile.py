@@ -48,7 +48,8 @@ class PairFile:
 def preset_names() -> list[str]:
     """Names of the built-in presets (``nasa-art``, ...)."""
     folder = resources.files("gearjax") / "presets"
-    return sorted(p.name.removesuffix(".toml") for p in folder.iterdir() if p.name.endswith(".toml"))
+    files = (p.name for p in folder.iterdir())
+    return sorted(n.removesuffix(".toml") for n in files if n.endswith(".toml"))
 
 
 def load_preset(name: str) -> PairFile:

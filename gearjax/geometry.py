@@ -316,7 +316,8 @@ def make_pair(
             shift = float(data.get("profile_shift", 0.0))
             thickness = standard_tooth_thickness(module, pressure_angle, shift)
             if thickness <= 0:
-                raise GearInputError(f"{label}.profile_shift", shift, "gives a tooth of no thickness")
+                raise GearInputError(f"{label}.profile_shift", shift,
+                                     "gives a tooth of no thickness")
         gears.append(Gear(teeth=int(teeth), tooth_thickness=jnp.asarray(thickness),
                           **{k: jnp.asarray(v) for k, v in values.items()}))
     if center_distance is None:
@@ -434,8 +435,8 @@ def _check_pair(p: GearPair) -> None:
     eps = f(p.contact_ratio)
     if eps < 1:
         raise GeometryError("contact_ratio", round(eps, 6),
-                            "must be at least 1 for continuous contact; raise the outside diameters "
-                            "or reduce the centre distance")
+                            "must be at least 1 for continuous contact; raise the outside "
+                            "diameters or reduce the centre distance")
     if eps >= 3:
         raise GeometryError("contact_ratio", round(eps, 6), "must be below 3 (at most 3 pairs)")
 

@@ -1,0 +1,102 @@
+"""Bad gear files: each gets a one-line error naming the key, exit status 2, no traceback."""
+
+import copy
+import subprocess
+import sys
+
+import pytest
+from helpers import NASA_ART, standard_design, write_pair
+
+import gearjax
+from gearjax.errors import GearInputError, GeometryError
+
+
+def _edit(section, key, value):
+    data = copy.deepcopy(NASA_ART)
+    if value is None:
+        del (data[section] if section else data)[key]
+    elif section:
+        data[section][key] = value
+    else:
+        data[key] = value
+    return data
+
+
+BAD = [
+    # (file dict, key that must be named, words in the message)
+    (_edit("pinion", "colour", "red"), "pinion.colour", "unknown key"),
+    (_edit(None, "extras", {"a": 1}), "extras", "unknown key"),
+    (_edit("gear", "inertia", None), "gear.inertia", "missing"),
+    (_edit(None, "material", None), "material", "missing"),
+    (_edit("pinion", "outside_diameter", "3.372 furlongz"), "pinion.outside_diameter", "parse"),
+    (_edit("pinion", "outside_diameter", "3 kg"), "pinion.outside_diameter", "dimension"),
+    (_edit("pinion", "inertia", "3 kg*m"), "pinion.inertia", "dimension"),
+    (_edit("material", "youngs_modulus", "30e6 in"), "material.youngs_modulus", "dimension"),
+    (_edit("pinion", "face_width", "-1.25 in"), "pinion.face_width", "greater than zero"),
+    (_edit("gear", "rim_diameter", 0), "gear.rim_diameter", "greater than zero"),
+    (_edit("pinion", "teeth", 25.5), "pinion.teeth", "whole number"),
+    (_edit("pinion", "teeth", "25"), "pinion.teeth", "whole number"),
+    (_edit("mesh", "pressure_angle", 25), "mesh.pressure_angle", "radians"),
+    (_edit("mesh", "module", "3.175 mm"), "mesh.module", "exactly one"),
+    (_edit("material", "poisson_ratio", 0.7), "material.poisson_ratio", "[0, 0.5)"),
+    (_edit("pinion", "rim_diameter", "2.9 in"), "pinion.rim_diameter", "root diameter"),
+    (_edit("pinion", "root_diameter", "3.5 in"), "pinion.root_diameter", "outside diameter"),
+    # tip circle inside the base circle (base diameter of the pinion is 2.832 in)
+    ({**_edit("pinion", "outside_diameter", "2.82 in"),
+      "pinion": {**NASA_ART["pinion"], "outside_diameter": "2.82 in", "root_diameter": "2.5 in",
+                 "rim_diameter": "2 in"}},
+     "pinion.outside_diameter", "base circle"),
+    # pulled apart: contact ratio below 1
+    (_edit("mesh", "center_distance", "3.6 in"), "contact_ratio", "at least 1"),
+    # pushed together: the standard-thickness teeth no longer fit
+    (_edit("mesh", "center_distance", "3.49 in"), "mesh.center_distance", "cannot mesh"),
+    (_edit("mesh", "center_distance", "3.0 in"), "mesh.center_distance", ""),
+]
+
+
+@pytest.mark.parametrize("data, key, words", BAD, ids=[b[1] + ":" + b[2] for b in BAD])
+def test_bad_file_api(tmp_path, data, key, words):
+    with pytest.raises(GearInputError) as info:
+        gearjax.load_pair(write_pair(tmp_path, data))
+    assert info.value.key == key
+    assert words in str(info.value)
+
+
+def test_involute_interference(tmp_path):
+    # 10-tooth, 20 deg full-depth pinion against a large gear: the gear tip reaches past T1
+    data = standard_design(10, 60, 2.0, 20.0)
+    with pytest.raises(GeometryError, match="interference"):
+        gearjax.load_pair(write_pair(tmp_path, data))
+
+
+def test_bad_toml_and_missing_file(tmp_path):
+    path = tmp_path / "broken.toml"
+    path.write_text("[mesh\nmodule = 3")
+    with pytest.raises(GearInputError, match="not valid TOML"):
+        gearjax.load_pair(path)
+    with pytest.raises(GearInputError, match="cannot be read"):
+        gearjax.load_pair(tmp_path / "nope.toml")
+
+
+def _cli(*args):
+    return subprocess.run([sys.executable, "-m", "gearjax.cli", *args], capture_output=True,
+                          text=True, timeout=120)
+
+
+@pytest.mark.parametrize("case", [0, 4, 5, 10, 18, 19])
+def test_bad_file_cli(tmp_path, case):
+    data, key, _ = BAD[case]
+    result = _cli("geometry", "--pair", str(write_pair(tmp_path, data)))
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1, result.stderr
+    assert key in lines[0] and "Traceback" not in result.stderr
+    assert result.stdout == ""
+
+
+def test_cli_usage_errors_are_one_line():
+    for args in (["geometry"], ["geometry", "--preset", "nasa-art", "--pair", "x.toml"],
+                 ["geometry", "--preset", "no-such-gear"], ["frobnicate"]):
+        result = _cli(*args)
+        assert result.returncode == 2, args
+        assert len(result.stderr.strip().splitlines()) == 1, result.stderr
