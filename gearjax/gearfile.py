@@ -20,6 +20,8 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
+import jax.numpy as jnp
+
 from .errors import GearInputError
 from .geometry import GearPair, make_pair
 from .units import parse_quantity
@@ -32,7 +34,10 @@ _GEAR_KEYS = {
     "rim_diameter": "length",
     "inertia": "inertia",
 }
-_GEAR_OPTIONAL = {"tooth_thickness": "length", "profile_shift": "dimensionless", "mass": "mass"}
+_GEAR_OPTIONAL = {"tooth_thickness": "length", "profile_shift": "dimensionless", "mass": "mass",
+                  "tip_relief": "length", "tip_relief_start_diameter": "length",
+                  "tip_relief_shape": None}
+_RELIEF_SHAPES = {"linear": 1, "parabolic": 2}
 _SECTIONS = {"name", "mesh", "pinion", "gear", "material", "operating"}
 
 
@@ -43,6 +48,19 @@ class PairFile:
     pair: GearPair
     input_torque: float | None = None
     source: str = ""
+    relief: dict | None = None  # per gear: {"amount", "start_diameter", "exponent"} (SI)
+
+    def tip_relief(self):
+        """(pinion, gear) :class:`~gearjax.stiffness.TipRelief` (none where not given)."""
+        from .stiffness.ltca import TipRelief, no_relief
+
+        out = []
+        for i, label in enumerate(("pinion", "gear")):
+            r = (self.relief or {}).get(label)
+            out.append(no_relief(self.pair, i) if r is None else TipRelief(
+                amount=jnp.asarray(r["amount"]), start_radius=jnp.asarray(r["start_diameter"] / 2),
+                exponent=r["exponent"]))
+        return tuple(out)
 
 
 def preset_names() -> list[str]:
@@ -129,7 +147,7 @@ def parse_pair(data: dict, source: str = "", default_name: str = "gear pair") ->
     if "center_distance" in mesh:
         center_distance = parse_quantity("mesh.center_distance", mesh["center_distance"], "length")
 
-    gears = {}
+    gears, relief = {}, {}
     for label in ("pinion", "gear"):
         section = _section(data, label)
         _no_unknown(label, section, set(_GEAR_KEYS) | set(_GEAR_OPTIONAL))
@@ -138,9 +156,10 @@ def parse_pair(data: dict, source: str = "", default_name: str = "gear pair") ->
             raw = _required(label, section, key)
             values[key] = raw if dim is None else parse_quantity(f"{label}.{key}", raw, dim)
         for key, dim in _GEAR_OPTIONAL.items():
-            if key in section:
+            if key in section and dim is not None:
                 values[key] = parse_quantity(f"{label}.{key}", section[key], dim)
         values.pop("mass", None)  # informational only: the torsional model uses the inertia
+        relief[label] = _relief(label, section, values)
         gears[label] = values
 
     material = _section(data, "material")
@@ -162,4 +181,29 @@ def parse_pair(data: dict, source: str = "", default_name: str = "gear pair") ->
         pinion=gears["pinion"], gear=gears["gear"], module=module, pressure_angle=pressure_angle,
         center_distance=center_distance, youngs_modulus=youngs, poisson_ratio=poisson, name=name,
     )
-    return PairFile(pair=pair, input_torque=torque, source=source)
+    for i, label in enumerate(("pinion", "gear")):
+        r = relief[label]
+        if r is not None:
+            rb, ra = float(pair.base_radii[i]), float(pair.tip_radii[i])
+            if not 2 * rb <= r["start_diameter"] < 2 * ra:
+                raise GearInputError(f"{label}.tip_relief_start_diameter", r["start_diameter"],
+                                     f"must lie between the base diameter {2 * rb:.6g} m and the "
+                                     f"outside diameter {2 * ra:.6g} m")
+    return PairFile(pair=pair, input_torque=torque, source=source, relief=relief)
+
+
+def _relief(label: str, section: dict, values: dict) -> dict | None:
+    amount = values.pop("tip_relief", None)
+    start = values.pop("tip_relief_start_diameter", None)
+    shape = section.get("tip_relief_shape", "linear")
+    if shape not in _RELIEF_SHAPES:
+        raise GearInputError(f"{label}.tip_relief_shape", shape,
+                             f"must be one of {', '.join(_RELIEF_SHAPES)}")
+    if amount is None and start is None:
+        return None
+    if amount is None or start is None:
+        raise GearInputError(f"{label}.tip_relief", amount,
+                             "give both tip_relief and tip_relief_start_diameter")
+    if amount < 0:
+        raise GearInputError(f"{label}.tip_relief", amount, "must be >= 0")
+    return {"amount": amount, "start_diameter": start, "exponent": _RELIEF_SHAPES[shape]}

@@ -1,0 +1,135 @@
+"""The single-DOF DTE equation with sgn-switched sliding friction (PHYSICS.md sections 3-4).
+
+    m_e delta'' + sum_j (1 - mu sigma_j beta_j) N_j = W,
+    N_j = k_j (delta - e_j) + c_j (delta' - e_j'),   c_j = 2 zeta sqrt(m_e / k_bar) k_j,
+
+with ``sigma_j = sgn(s_P - s_j)`` the friction direction of pair slot ``j`` and ``beta_j`` its
+lever factor. The paper's Eq. 9 variant (``friction_on_elastic_only=True``) keeps friction on
+the elastic part ``k_j delta`` only.
+
+Everything is solved in mesh-phase time ``tau = t / t_c`` and in units of the static
+deflection ``x_s = W / k_bar``: with ``xi = delta / x_s``, ``kappa_j = k_j / k_bar`` and
+``r = omega_n t_c`` (``omega_n = sqrt(k_bar / m_e)``)
+
+    xi'' + 2 zeta r a(tau) xi' + r^2 b(tau) xi = r^2 (1 + p(tau)) + 2 zeta r q(tau),
+    b = sum_j (1 - mu sigma_j beta_j) kappa_j,     a = b  (or sum_j kappa_j, Eq. 9 variant),
+
+``p, q`` the profile-error terms. Speed enters through ``r`` alone and the phase grid (with
+its jumps at the pitch point and at pair entry/exit) is the same at every speed.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import equinox as eqx
+import jax.numpy as jnp
+from jaxtyping import Array, ArrayLike, Float
+
+from ..errors import GearInputError
+from ..stiffness import StiffnessModel, mean_stiffness
+
+
+class Operating(eqx.Module):
+    """An operating point; every field is an array leaf (sweep, fit or differentiate it).
+
+    Attributes:
+        speed: pinion speed ``Omega_1`` (rad/s).
+        torque: pinion torque ``T_1`` (N m).
+        mu: Coulomb friction coefficient.
+        zeta: damping ratio of the mean mesh.
+    """
+
+    speed: Float[Array, "..."]
+    torque: Float[Array, "..."]
+    mu: Float[Array, "..."]
+    zeta: Float[Array, "..."]
+
+    def __init__(self, speed, torque, mu=0.0, zeta=0.0):
+        self.speed = jnp.asarray(speed, dtype=float)
+        self.torque = jnp.asarray(torque, dtype=float)
+        self.mu = jnp.asarray(mu, dtype=float)
+        self.zeta = jnp.asarray(zeta, dtype=float)
+
+
+def rpm(value: ArrayLike) -> Array:
+    """Revolutions per minute to rad/s."""
+    return jnp.asarray(value) * (2 * jnp.pi / 60)
+
+
+class DTEModel(eqx.Module):
+    """Gear pair + stiffness model + friction law: everything but the operating point.
+
+    Attributes:
+        stiffness: any :class:`~gearjax.stiffness.StiffnessModel` (it carries the pair).
+        friction_on_elastic_only: the paper's Eq. 9 variant (friction on ``k_j delta`` only).
+        profile_error: optional ``e(u)`` (m), the profile error of a pair at roll ``u`` mesh
+            cycles since entry, as a jittable function; ``None`` for perfect involutes.
+    """
+
+    stiffness: StiffnessModel
+    friction_on_elastic_only: bool = eqx.field(static=True, default=False)
+    profile_error: Callable | None = eqx.field(static=True, default=None)
+
+    @property
+    def pair(self):
+        return self.stiffness.pair
+
+    @property
+    def mean_stiffness(self) -> Array:
+        """``k_bar`` (N/m), the mean total mesh stiffness over a cycle."""
+        return mean_stiffness(self.stiffness)
+
+    def natural_frequency(self) -> Array:
+        """``omega_n = sqrt(k_bar / m_e)`` (rad/s)."""
+        return jnp.sqrt(self.mean_stiffness / self.pair.effective_mass)
+
+    def frequency_ratio(self, speed: ArrayLike) -> Array:
+        """``r = omega_n t_c``: 2 pi times natural frequency over mesh frequency."""
+        return self.natural_frequency() * self.pair.mesh_period(speed)
+
+    def static_deflection(self, torque: ArrayLike) -> Array:
+        """``x_s = W / k_bar`` (m)."""
+        return self.pair.transmitted_load(torque) / self.mean_stiffness
+
+    def slot_terms(self, tau: ArrayLike) -> dict[str, Array]:
+        """Per-slot ``kappa_j``, ``sigma_j beta_j`` and profile error ``e_j``, ``de_j/dtau``."""
+        pair = self.pair
+        k = self.stiffness.pair_stiffness(tau)
+        u = self.stiffness.slot_roll(tau)
+        s = pair.s_A + u * pair.base_pitch
+        sigma = jnp.sign(pair.pitch_point_roll - u)
+        terms = {"kappa": k / self.mean_stiffness, "sigma_beta": sigma * pair.beta(s), "k": k,
+                 "sigma": sigma, "s": s}
+        if self.profile_error is None:
+            terms["e"] = terms["de"] = jnp.zeros_like(u)
+        else:
+            import jax
+
+            e, de = jax.jvp(self.profile_error, (u,), (jnp.ones_like(u),))
+            terms["e"], terms["de"] = e, de
+        return terms
+
+    def jump_phases(self) -> tuple[float, ...]:
+        """Phases in [0, 1) with a jump or kink: stiffness entry/exit and the pitch point."""
+        jumps = {float(p) % 1.0 for p in self.stiffness.jump_phases()}
+        jumps.add(float(self.pair.pitch_point_phase))
+        return tuple(sorted(jumps))
+
+
+def check_operating(op: Operating) -> None:
+    """Raise GearInputError for concrete operating values outside the model's range."""
+    import numpy as np
+
+    checks = (("speed", op.speed, lambda v: v > 0, "must be greater than zero (rad/s)"),
+              ("torque", op.torque, lambda v: v > 0, "must be greater than zero (N m)"),
+              ("mu", op.mu, lambda v: v >= 0, "must be >= 0"),
+              ("damping_ratio", op.zeta, lambda v: v >= 0, "must be >= 0"))
+    for name, value, ok, allowed in checks:
+        try:
+            arr = np.asarray(value)
+        except Exception:  # traced: cannot be checked here
+            continue
+        bad = ~(np.isfinite(arr) & ok(arr))
+        if bad.any():
+            raise GearInputError(name, float(arr[bad][0]) if arr.ndim else float(arr), allowed)

@@ -1,0 +1,301 @@
+"""Exact periodic steady state from one mesh cycle, and its Floquet multipliers.
+
+The DTE equation is linear with coefficients periodic in ``tau``, so one cycle maps the state
+``X = (xi, xi')`` affinely: ``X(1) = Phi X(0) + c``. The periodic steady state is
+``X* = (I - Phi)^-1 c``; the eigenvalues of ``Phi`` are the Floquet multipliers, and a point
+with any ``|lambda| > 1`` is parametrically unstable (no steady state exists).
+
+The cycle map is built from substeps of the shared :class:`~gearjax.dynamics.grid.PhaseGrid`
+with the fourth-order Magnus integrator (two Gauss points per substep, exact for constant
+coefficients), the exponential of each 3x3 augmented Magnus matrix by a degree-8 Taylor
+polynomial. Substeps are chosen so that ``r h <= 0.05`` (``r`` = 2 pi natural over mesh
+frequency), which keeps the global error far below 1e-6 of the response; the coefficients at the
+Gauss points are computed once per stiffness model and shared by every speed, friction and
+damping value.
+"""
+
+from __future__ import annotations
+
+import math
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, Bool, Complex, Float
+
+from ..errors import GearInputError
+from .grid import PhaseGrid, build_grid, min_substeps
+from .model import DTEModel, Operating, check_operating
+
+RH_MAX = 0.05
+"""Largest ``r h`` (substep times frequency ratio) the automatic substep count allows."""
+
+_TAYLOR_DEGREE = 8
+_STABLE_TOL = 1e-9  # |lambda| above 1 + this is unstable (zeta = 0 gives |lambda| = 1)
+
+
+class CycleCoefficients(eqx.Module):
+    """Sums over slots at the Gauss points (shape ``(2, M, q)``), independent of speed.
+
+    ``b0 = sum kappa_j``, ``b1 = sum sigma_j beta_j kappa_j``; ``p0, p1`` the same sums weighted
+    by the profile error ``e_j`` (m), ``q0, q1`` by ``de_j/dtau`` (m per cycle).
+    """
+
+    grid: PhaseGrid
+    b0: Array
+    b1: Array
+    p0: Array
+    p1: Array
+    q0: Array
+    q1: Array
+
+
+_TERMS = ("b0", "b1", "p0", "p1", "q0", "q1")
+
+
+def _slot_sums(model: DTEModel, tau) -> tuple[Array, ...]:
+    t = model.slot_terms(tau)
+    kap, sb, e, de = t["kappa"], t["sigma_beta"], t["e"], t["de"]
+    return tuple(x.sum(-1) for x in (kap, sb * kap, kap * e, sb * kap * e, kap * de,
+                                     sb * kap * de))
+
+
+def cycle_coefficients(model: DTEModel, grid: PhaseGrid, degree: int | None = 16
+                       ) -> CycleCoefficients:
+    """Coefficient sums at the grid's Gauss points.
+
+    With ``degree`` (default), each sum is interpolated by a Chebyshev polynomial of that
+    degree on every smooth piece of the cycle (between jumps, at most 1/16 cycle long), from
+    ``degree + 1`` evaluations of the stiffness model per piece: the cost no longer grows with
+    the number of substeps and the error is near round-off for the smooth pieces (tested).
+    ``degree=None`` evaluates the model at every Gauss point.
+    """
+    if degree is None:
+        return CycleCoefficients(grid, *_slot_sums(model, grid.gauss))
+    breaks = np.asarray(grid.pieces)
+    lo, hi = breaks[:-1], breaks[1:]
+    n = degree + 1
+    x_nodes = np.cos(np.pi * (np.arange(n) + 0.5) / n)  # Chebyshev points of the first kind
+    nodes = 0.5 * (hi - lo)[:, None] * x_nodes + 0.5 * (hi + lo)[:, None]  # (S, n)
+    sums = _slot_sums(model, jnp.asarray(nodes))
+    # coefficients: c_k = (2 - [k == 0]) / n * sum_i f(x_i) T_k(x_i)
+    t_mat = np.cos(np.outer(np.arange(n), np.pi * (np.arange(n) + 0.5) / n)) * 2 / n
+    t_mat[0] /= 2
+    coeffs = [jnp.asarray(f) @ t_mat.T for f in sums]  # each (S, n)
+    values = [_clenshaw(c[grid.piece_index], grid.piece_x) for c in coeffs]
+    return CycleCoefficients(grid, *values)
+
+
+def _clenshaw(c, x):
+    """Chebyshev series ``sum_k c[..., k] T_k(x)`` by Clenshaw's recurrence."""
+    b1 = jnp.zeros_like(x)
+    b2 = jnp.zeros_like(x)
+    for k in range(c.shape[-1] - 1, 0, -1):
+        b1, b2 = 2 * x * b1 - b2 + c[..., k], b1
+    return x * b1 - b2 + c[..., 0]
+
+
+class SteadyState(eqx.Module):
+    """Periodic steady state over one cycle (normalised), batched over operating points.
+
+    ``xi``/``dxi``: DTE and d(DTE)/dtau over the static deflection at the output phases;
+    ``multipliers``: Floquet multipliers; ``stable``: all ``|lambda| <= 1``; ``det_expected``:
+    ``exp(-int 2 zeta r a dtau)``, which ``det(Phi)`` must equal (Liouville).
+    """
+
+    xi: Float[Array, "... M"]
+    dxi: Float[Array, "... M"]
+    multipliers: Complex[Array, "... 2"]
+    stable: Bool[Array, "..."]
+    det_phi: Float[Array, "..."]
+    det_expected: Float[Array, "..."]
+
+
+def _matmul_aff(a, b):
+    """Product of two augmented 3x3 matrices ``[[m11 m12 m13], [m21 m22 m23], [0 0 1]]``.
+
+    Each is a tuple of six arrays ``(m11, m12, m13, m21, m22, m23)``; the last row of ``a`` may
+    also be zero (a Magnus matrix): then the ``a13, a23`` terms are the forcing column.
+    """
+    a11, a12, a13, a21, a22, a23 = a
+    b11, b12, b13, b21, b22, b23 = b
+    return (a11 * b11 + a12 * b21, a11 * b12 + a12 * b22, a11 * b13 + a12 * b23 + a13,
+            a21 * b11 + a22 * b21, a21 * b12 + a22 * b22, a21 * b13 + a22 * b23 + a23)
+
+
+def _expm_taylor(omega):
+    """``exp`` of an augmented Magnus matrix (last row zero) by Horner's Taylor polynomial."""
+    one, zero = jnp.ones_like(omega[0]), jnp.zeros_like(omega[0])
+    eye = (one, zero, zero, zero, one, zero)
+    y = eye
+    for k in range(_TAYLOR_DEGREE, 0, -1):
+        prod = _matmul_aff(omega, y)
+        y = tuple(e + p / k for e, p in zip(eye, prod, strict=True))
+    return y
+
+
+def _magnus_step(h, c1, c2):
+    """Augmented fourth-order Magnus matrix of one substep from the Gauss-point coefficients.
+
+    ``c = (alpha, gamma, phi)`` with ``A = [[0, 1, 0], [alpha, gamma, phi], [0, 0, 0]]``.
+    """
+    a1, g1, f1 = c1
+    a2, g2, f2 = c2
+    k = math.sqrt(3) / 12 * h**2
+    half = 0.5 * h
+    return (k * (a1 - a2), h + k * (g1 - g2), k * (f1 - f2),
+            half * (a1 + a2) + k * (g2 * a1 - g1 * a2), half * (g1 + g2) + k * (a2 - a1),
+            half * (f1 + f2) + k * (g2 * f1 - g1 * f2))
+
+
+def cycle_map(coef: CycleCoefficients, r, mu, zeta, inv_xs, elastic_only: bool):
+    """Affine maps from phase 0 to each output phase ``(k+1)/M`` (six arrays of shape (M,)).
+
+    Args:
+        r: frequency ratio ``omega_n t_c``; mu, zeta: friction and damping;
+        inv_xs: ``1 / x_s`` (1/m), scales the profile-error terms.
+    """
+    def coefficients(i):
+        b = coef.b0[i] - mu * coef.b1[i]
+        a = coef.b0[i] if elastic_only else b
+        qd = coef.q0[i] if elastic_only else coef.q0[i] - mu * coef.q1[i]
+        forcing = r**2 * (1 + inv_xs * (coef.p0[i] - mu * coef.p1[i])) + 2 * zeta * r * inv_xs * qd
+        return -(r**2) * b, -2 * zeta * r * a, forcing
+
+    c1, c2 = coefficients(0), coefficients(1)
+    steps = _expm_taylor(_magnus_step(coef.grid.h, c1, c2))  # six (M, q) arrays
+
+    def interval(carry, step_row):
+        def substep(p, e):
+            return _matmul_aff(e, p), None
+
+        carry, _ = jax.lax.scan(substep, carry, step_row)
+        return carry, carry
+
+    one, zero = jnp.ones(()), jnp.zeros(())
+    eye = (one, zero, zero, zero, one, zero)
+    _, maps = jax.lax.scan(interval, eye, steps)  # outer scan over the M output intervals
+    return maps  # each (M,)
+
+
+def _steady_from_maps(maps, damping_integral):
+    p11, p12, p13, p21, p22, p23 = maps
+    f11, f12, f13, f21, f22, f23 = (m[-1] for m in maps)  # the full-cycle map Phi, c
+    det_phi = f11 * f22 - f12 * f21
+    # X* = (I - Phi)^-1 c
+    d = (1 - f11) * (1 - f22) - f12 * f21
+    x0 = ((1 - f22) * f13 + f12 * f23) / d
+    v0 = (f21 * f13 + (1 - f11) * f23) / d
+    xi = p11 * x0 + p12 * v0 + p13
+    dxi = p21 * x0 + p22 * v0 + p23
+    xi = jnp.concatenate([x0[None], xi[:-1]])
+    dxi = jnp.concatenate([v0[None], dxi[:-1]])
+    half_tr = 0.5 * (f11 + f22)
+    disc = jnp.sqrt((half_tr**2 - det_phi).astype(complex))
+    lam = jnp.stack([half_tr + disc, half_tr - disc])
+    stable = jnp.max(jnp.abs(lam)) <= 1 + _STABLE_TOL
+    return SteadyState(xi=xi, dxi=dxi, multipliers=lam, stable=stable, det_phi=det_phi,
+                       det_expected=jnp.exp(-damping_integral))
+
+
+def auto_substeps(model: DTEModel, speeds, samples_per_cycle: int) -> int:
+    """Substeps per output interval for ``r h <= RH_MAX`` at the slowest speed given."""
+    slowest = float(np.min(np.asarray(speeds)))
+    r_max = float(model.frequency_ratio(slowest))
+    need = math.ceil(r_max / (RH_MAX * samples_per_cycle))
+    return max(2, need, min_substeps(model.jump_phases(), samples_per_cycle))
+
+
+def make_grid(model: DTEModel, speeds, samples_per_cycle: int = 256,
+              substeps: int | None = None) -> PhaseGrid:
+    """The phase grid for ``model`` at the given (concrete) speeds."""
+    if isinstance(samples_per_cycle, bool) or not isinstance(samples_per_cycle, int) or \
+            samples_per_cycle < 8:
+        raise GearInputError("samples_per_cycle", samples_per_cycle, "must be an integer >= 8")
+    if substeps is None:
+        substeps = auto_substeps(model, speeds, samples_per_cycle)
+    return build_grid(model.jump_phases(), samples_per_cycle, substeps)
+
+
+def steady_state(model: DTEModel, op: Operating, coef: CycleCoefficients) -> SteadyState:
+    """Normalised periodic steady state for one (scalar) operating point; jittable."""
+    r = model.frequency_ratio(op.speed)
+    inv_xs = 1.0 / model.static_deflection(op.torque)
+    maps = cycle_map(coef, r, op.mu, op.zeta, inv_xs, model.friction_on_elastic_only)
+    b = coef.b0 - op.mu * coef.b1
+    a = coef.b0 if model.friction_on_elastic_only else b
+    damping_integral = 2 * op.zeta * r * jnp.sum(0.5 * coef.grid.h * (a[0] + a[1]))
+    return _steady_from_maps(maps, damping_integral)
+
+
+class PeriodicResponse(eqx.Module):
+    """Periodic steady-state DTE of one operating point, in SI units.
+
+    Attributes:
+        phase: output phases ``k / M`` (M,).
+        time: ``phase * t_c`` (s).
+        dte: dynamic transmission error ``delta`` (m).
+        dte_rate: ``d delta / dt`` (m/s).
+        multipliers: Floquet multipliers (complex, 2).
+        stable: no multiplier outside the unit circle.
+    """
+
+    phase: Array
+    time: Array
+    dte: Array
+    dte_rate: Array
+    multipliers: Array
+    stable: Array
+    det_phi: Array
+    det_expected: Array
+
+
+class UnstableError(RuntimeError):
+    """A parametrically unstable operating point: it has no periodic steady state."""
+
+
+def periodic_response(model: DTEModel, op: Operating, samples_per_cycle: int = 256,
+                      substeps: int | None = None, *, allow_unstable: bool = False,
+                      grid: PhaseGrid | None = None) -> PeriodicResponse:
+    """The exact periodic steady state of the DTE at one operating point.
+
+    Raises:
+        GearInputError: bad operating values.
+        UnstableError: a Floquet multiplier lies outside the unit circle (unless
+            ``allow_unstable``; then the result has ``stable=False`` and NaN DTE).
+    """
+    check_operating(op)
+    if grid is None:
+        grid = make_grid(model, op.speed, samples_per_cycle, substeps)
+    coef = _coefficients_jit(model, grid)
+    ss = _solve_jit(model, op, coef)
+    if not bool(ss.stable) and not allow_unstable:
+        mags = np.abs(np.asarray(ss.multipliers))
+        raise UnstableError(
+            f"parametrically unstable at speed {float(op.speed):.6g} rad/s: Floquet "
+            f"multipliers |lambda| = {mags[0]:.6g}, {mags[1]:.6g} (> 1); no steady state exists")
+    return to_physical(model, op, grid, ss)
+
+
+@eqx.filter_jit
+def _coefficients_jit(model, grid):
+    return cycle_coefficients(model, grid)
+
+
+@eqx.filter_jit
+def _solve_jit(model, op, coef):
+    return steady_state(model, op, coef)
+
+
+def to_physical(model: DTEModel, op: Operating, grid: PhaseGrid, ss: SteadyState):
+    xs = model.static_deflection(op.torque)
+    tc = model.pair.mesh_period(op.speed)
+    nan = jnp.where(ss.stable, 1.0, jnp.nan)
+    phase = jnp.asarray(grid.phase)
+    return PeriodicResponse(
+        phase=phase, time=phase * tc[..., None] if jnp.ndim(tc) else phase * tc,
+        dte=ss.xi * (xs * nan)[..., None] if jnp.ndim(xs * nan) else ss.xi * xs * nan,
+        dte_rate=ss.dxi * (xs / tc * nan)[..., None] if jnp.ndim(xs) else ss.dxi * xs / tc * nan,
+        multipliers=ss.multipliers, stable=ss.stable, det_phi=ss.det_phi,
+        det_expected=ss.det_expected)

@@ -1,0 +1,105 @@
+"""The common interface of mesh-stiffness models, and what every model gets from it.
+
+A model gives the stiffness of each *pair slot* as a function of the mesh phase ``tau``: slot
+``j`` holds the tooth pair whose roll since entry at A is ``u_j = mod(tau, 1) + j`` mesh cycles
+(PHYSICS.md section 1). Slot 0 is the pair that enters at A at phase 0; slot -1, used only by
+models with contact outside the theoretical path (loaded tooth contact), is the pair that will
+enter at the next phase 0 and already touches early. The total mesh stiffness is the sum over
+slots and is periodic with period 1 in ``tau``.
+"""
+
+from __future__ import annotations
+
+import abc
+
+import equinox as eqx
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, ArrayLike, Float
+
+from ..geometry import GearPair
+
+
+class StiffnessModel(eqx.Module):
+    """Abstract base: per-slot mesh stiffness ``k_j(tau)`` (N/m) of a gear pair."""
+
+    pair: eqx.AbstractVar[GearPair]
+    slots: eqx.AbstractVar[tuple[int, ...]]
+
+    @abc.abstractmethod
+    def pair_stiffness(self, tau: ArrayLike) -> Float[Array, "... slots"]:
+        """Stiffness of each slot at phase ``tau`` (N/m); zero for a slot not in contact."""
+
+    @abc.abstractmethod
+    def jump_phases(self) -> tuple[float, ...]:
+        """Phases in [0, 1) where the total or a slot's stiffness jumps or has a kink."""
+
+    def slot_roll(self, tau: ArrayLike) -> Float[Array, "... slots"]:
+        """Roll since entry ``u_j = mod(tau, 1) + j`` of each slot (mesh cycles)."""
+        tau = jnp.asarray(tau)
+        return jnp.mod(tau, 1.0)[..., None] + jnp.asarray(self.slots, dtype=tau.dtype)
+
+    def total_stiffness(self, tau: ArrayLike) -> Float[Array, "..."]:
+        """Total mesh stiffness ``k(tau) = sum_j k_j(tau)`` (N/m)."""
+        return self.pair_stiffness(tau).sum(-1)
+
+
+class Scaled(StiffnessModel):
+    """Another model with every stiffness multiplied by ``factor`` (a differentiable leaf)."""
+
+    base: StiffnessModel
+    factor: Float[Array, ""]
+    pair: GearPair
+    slots: tuple[int, ...] = eqx.field(static=True)
+
+    def __init__(self, base: StiffnessModel, factor: ArrayLike):
+        self.base = base
+        self.factor = jnp.asarray(factor, dtype=float)
+        self.pair = base.pair
+        self.slots = base.slots
+
+    def pair_stiffness(self, tau):
+        return self.factor * self.base.pair_stiffness(tau)
+
+    def jump_phases(self):
+        return self.base.jump_phases()
+
+
+def segment_nodes(breaks: ArrayLike, order: int) -> tuple[np.ndarray, np.ndarray]:
+    """Gauss-Legendre nodes and weights on each interval between sorted ``breaks``."""
+    x, w = np.polynomial.legendre.leggauss(order)
+    breaks = np.asarray(breaks, dtype=float)
+    lo, hi = breaks[:-1, None], breaks[1:, None]
+    nodes = 0.5 * (hi - lo) * x + 0.5 * (hi + lo)
+    return nodes.ravel(), (0.5 * (hi - lo) * w).ravel()
+
+
+def cycle_breaks(model: StiffnessModel, pieces: int = 16, extra=()) -> np.ndarray:
+    """Sorted phases in [0, 1] that split one cycle into smooth pieces of the model."""
+    jumps = {round(float(p) % 1.0, 15) for p in (*model.jump_phases(), *extra)}
+    base = set(np.linspace(0.0, 1.0, pieces + 1).tolist())
+    breaks = np.array(sorted(jumps | base))
+    keep = np.concatenate([[True], np.diff(breaks) > 1e-12])
+    return breaks[keep]
+
+
+def mean_stiffness(model: StiffnessModel, order: int = 12) -> Array:
+    """Mean total stiffness over one mesh cycle (N/m), integrated piecewise between jumps."""
+    nodes, weights = segment_nodes(cycle_breaks(model), order)
+    return jnp.sum(jnp.asarray(weights) * model.total_stiffness(jnp.asarray(nodes)))
+
+
+def scale_to_mean(model: StiffnessModel, mean: ArrayLike) -> Scaled:
+    """``model`` scaled so that its mean total stiffness is ``mean`` (N/m)."""
+    return Scaled(base=model, factor=jnp.asarray(mean) / mean_stiffness(model))
+
+
+def contact_slots(pair: GearPair) -> tuple[int, ...]:
+    """Slots ``0 .. ceil(eps) - 1`` of a model whose contact is the theoretical path."""
+    eps = float(pair.contact_ratio)
+    return tuple(range(int(np.ceil(eps - 1e-12))))
+
+
+def path_mask(pair: GearPair, u: ArrayLike) -> Array:
+    """True where a pair with roll ``u`` is on the theoretical path ``0 <= u <= eps``."""
+    return (u >= 0) & (u <= pair.contact_ratio)

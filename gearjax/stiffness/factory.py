@@ -1,0 +1,72 @@
+"""Build a stiffness model by name, as the CLI and the sweeps do."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..errors import GearInputError
+from ..gearfile import PairFile
+from ._model import StiffnessModel, mean_stiffness, scale_to_mean
+from .energy import PotentialEnergy
+from .ideal import EqualSharing
+from .ltca import LoadedContact
+from .tables import load_pair_curve, load_static_analysis
+
+MODELS = ("ideal", "analytical", "ltca", "table")
+
+
+def load_table(pair, path: str | Path):
+    """A :class:`PairCurve` from either table layout, chosen by the CSV header."""
+    path = Path(path)
+    try:
+        header = next(line for line in path.read_text().splitlines()
+                      if line.strip() and not line.lstrip().startswith("#"))
+    except OSError as err:
+        raise GearInputError("--table", str(path), f"cannot be read ({err.strerror})") from None
+    except StopIteration:
+        raise GearInputError("--table", str(path), "is empty") from None
+    if header.split(",")[0].strip() == "phase":
+        return load_static_analysis(pair, path)
+    return load_pair_curve(pair, path)
+
+
+def build_stiffness(
+    pair_file: PairFile,
+    model: str = "ltca",
+    *,
+    table: str | Path | None = None,
+    torque: float | None = None,
+    mean: float | None = None,
+) -> StiffnessModel:
+    """Make a stiffness model.
+
+    Args:
+        pair_file: the loaded gear file (pair, default torque, tip relief).
+        model: ``ideal`` (equal load sharing), ``analytical`` (potential energy, springs in
+            parallel), ``ltca`` (loaded tooth contact on the potential-energy or the tabulated
+            pair stiffness) or ``table``.
+        table: CSV for ``table`` (or the base curve of ``ltca``).
+        torque: pinion torque (N m) for ``ltca``; default the file's ``operating.input_torque``.
+        mean: scale the model to this mean mesh stiffness (N/m). For ``ideal`` the default is
+            the mean of the potential-energy model.
+    """
+    pair = pair_file.pair
+    if model not in MODELS:
+        raise GearInputError("--model", model, f"must be one of {', '.join(MODELS)}")
+    if mean is not None and not mean > 0:
+        raise GearInputError("--mean-stiffness", mean, "must be greater than zero")
+    if model == "table" and table is None:
+        raise GearInputError("--table", None, "is required by the table stiffness model")
+    if table is not None and model not in ("table", "ltca"):
+        raise GearInputError("--table", str(table), "is used only by --model table or ltca")
+    if model == "ideal":
+        k = mean if mean is not None else float(mean_stiffness(PotentialEnergy(pair)))
+        return EqualSharing(pair, k)
+    base = load_table(pair, table) if table is not None else PotentialEnergy(pair)
+    if model == "ltca":
+        torque = torque if torque is not None else pair_file.input_torque
+        if torque is None:
+            raise GearInputError("--torque", None, "is required by the ltca model (no "
+                                 "operating.input_torque in the gear file)")
+        base = LoadedContact(pair, base, torque, relief=pair_file.tip_relief())
+    return scale_to_mean(base, mean) if mean is not None else base
