@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 
 from .errors import GearInputError
@@ -64,6 +65,200 @@ def _cmd_geometry(args) -> None:
         print(f"  {label:<{width}}  {value}")
 
 
+def _quantity(option: str, text, dimension: str):
+    from .units import parse_quantity
+
+    if text is None:
+        return None
+    try:
+        value = float(text)  # a bare number is SI
+    except ValueError:
+        value = text
+    return parse_quantity(option, value, dimension)
+
+
+def _number(option: str, text: str, low: float = 0.0) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise GearInputError(option, text, "must be a number") from None
+    if not (math.isfinite(value) and value >= low):
+        raise GearInputError(option, text, f"must be a finite number >= {low:g}")
+    return value
+
+
+def _add_stiffness_options(p, default_model: str, flag: str) -> None:
+    from .stiffness.factory import MODELS
+
+    p.add_argument(flag, dest="model", default=default_model, choices=MODELS,
+                   help=f"stiffness model (default {default_model})")
+    p.add_argument("--table", metavar="FILE.csv", help="stiffness table (model table or ltca)")
+    p.add_argument("--mean-stiffness", metavar="Q",
+                   help="scale the stiffness to this mean, e.g. '4.56e6 lbf/in' (SI if bare)")
+
+
+def _build_stiffness(args, pair_file, torque):
+    from .stiffness.factory import build_stiffness
+
+    return build_stiffness(pair_file, args.model, table=args.table, torque=torque,
+                           mean=_quantity("--mean-stiffness", args.mean_stiffness, "stiffness"))
+
+
+def _write_csv(path: str, columns: dict) -> None:
+    import numpy as np
+
+    names = list(columns)
+    data = np.column_stack([np.asarray(columns[n], dtype=float) for n in names])
+    try:
+        np.savetxt(path, data, delimiter=",", header=",".join(names), comments="", fmt="%.12g")
+    except OSError as err:
+        raise GearInputError("--out", path, f"cannot be written ({err.strerror})") from None
+
+
+def _save_figure(ax, path: str) -> None:
+    import matplotlib.pyplot as plt
+
+    fig = ax.figure if hasattr(ax, "figure") else ax
+    try:
+        fig.savefig(path, dpi=120)
+    except OSError as err:
+        raise GearInputError("--plot", path, f"cannot be written ({err.strerror})") from None
+    plt.close(fig)
+
+
+def _slot_labels(model) -> list[str]:
+    return [f"pair{j}" if j >= 0 else "pair_next" for j in model.slots]
+
+
+def _cmd_stiffness(args) -> None:
+    import equinox as eqx
+    import numpy as np
+
+    from .stiffness import evaluate, iso6336_stiffness, mean_stiffness
+    from .stiffness.ltca import LoadedContact
+
+    pair_file = _load(args)
+    torque = _quantity("--torque", args.torque, "torque")
+    if torque is not None and not torque > 0:
+        raise GearInputError("--torque", args.torque, "must be greater than zero")
+    model = _build_stiffness(args, pair_file, torque)
+    n = args.samples_per_cycle
+    if n < 8:
+        raise GearInputError("--samples-per-cycle", n, "must be at least 8")
+    phase = np.arange(n) / n
+    pairs = np.asarray(evaluate(model, phase))
+    total = pairs.sum(-1)
+    labels = _slot_labels(model)
+    columns = {"phase": phase, "total_stiffness_n_per_m": total}
+    columns.update({f"{lab}_stiffness_n_per_m": pairs[:, i] for i, lab in enumerate(labels)})
+    ltca = model.base if hasattr(model, "base") and isinstance(model.base, LoadedContact) else model
+    if isinstance(ltca, LoadedContact):
+        ste, loads = (np.asarray(x) for x in eqx.filter_jit(type(ltca).solve)(ltca, phase))
+        columns["ste_m"] = ste
+        columns.update({f"{lab}_load_n": loads[:, i] for i, lab in enumerate(labels)})
+    if args.out:
+        _write_csv(args.out, columns)
+    if args.plot:
+        from . import plotting
+
+        ax = plotting.stiffness_history(phase, total, pairs, labels)
+        ax.set_title(f"{pair_file.pair.name}: {args.model} mesh stiffness")
+        _save_figure(ax, args.plot)
+    iso = iso6336_stiffness(pair_file.pair)
+    jumps = np.abs(np.diff(np.append(total, total[0])))
+    summary = {
+        "model": args.model,
+        "mean_stiffness_n_per_m": float(mean_stiffness(model)),
+        "min_stiffness_n_per_m": float(total.min()),
+        "max_stiffness_n_per_m": float(total.max()),
+        "max_neighbour_jump_over_mean": float(jumps.max() / total.mean()),
+        "iso6336_c_gamma_n_per_m": iso["c_gamma_alpha_n_per_m"],
+        "iso6336_c_single_n_per_m": iso["c_single_n_per_m"],
+        "jump_phases": [float(p) for p in model.jump_phases()],
+        "slots": labels,
+    }
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        for key, value in summary.items():
+            print(f"{key:32s} {value}")
+
+
+def _cmd_simulate(args) -> None:
+    import numpy as np
+
+    from .dynamics import (
+        DTEModel,
+        Operating,
+        march,
+        order_amplitudes,
+        pair_forces,
+        periodic_response,
+        rpm,
+    )
+    from .dynamics.post import dte_statistics
+
+    pair_file = _load(args)
+    torque = _quantity("--torque", args.torque, "torque")
+    if torque is None:
+        torque = pair_file.input_torque
+    if torque is None:
+        raise GearInputError("--torque", None, "is required (the gear file has no input_torque)")
+    op = Operating(rpm(_number("--speed-rpm", args.speed_rpm, low=1e-9)), torque,
+                   _number("--mu", args.mu), _number("--damping-ratio", args.damping_ratio))
+    model = DTEModel(_build_stiffness(args, pair_file, torque),
+                     friction_on_elastic_only=args.friction_on_elastic_only)
+    n = args.samples_per_cycle
+    periodic = periodic_response(model, op, n)
+    if args.method == "march":
+        marched = march(model, op, cycles=args.cycles, samples_per_cycle=n)
+        time, phase = np.asarray(marched.time), np.asarray(marched.phase)
+        dte, rate = np.asarray(marched.dte), np.asarray(marched.dte_rate)
+        cycle = dte[-n - 1:-1]
+    else:
+        time, phase = np.asarray(periodic.time), np.asarray(periodic.phase)
+        dte, rate = np.asarray(periodic.dte), np.asarray(periodic.dte_rate)
+        cycle = dte
+    forces = pair_forces(model, op, np.mod(phase, 1.0), dte, rate)
+    labels = _slot_labels(model.stiffness)
+    columns = {"time_s": time, "phase": phase, "dte_m": dte, "dte_rate_m_per_s": rate}
+    for i, lab in enumerate(labels):
+        columns[f"{lab}_normal_n"] = np.asarray(forces["normal"][:, i])
+        columns[f"{lab}_friction_n"] = np.asarray(forces["friction"][:, i])
+    _write_csv(args.out, columns)
+    stats = dte_statistics(cycle)
+    summary = {
+        "method": args.method,
+        "stiffness": args.model,
+        "friction_on_elastic_only": args.friction_on_elastic_only,
+        "speed_rpm": float(args.speed_rpm),
+        "torque_n_m": float(torque),
+        "mu": float(op.mu),
+        "damping_ratio": float(op.zeta),
+        "mesh_frequency_hz": float(model.pair.mesh_frequency(op.speed)),
+        "natural_frequency_hz": float(model.natural_frequency()) / (2 * math.pi),
+        "mean_stiffness_n_per_m": float(model.mean_stiffness),
+        "dte_ptp_m": float(stats["ptp"]),
+        "dte_mean_m": float(stats["mean"]),
+        "dte_rms_m": float(stats["rms"]),
+        "order_amplitude_m": [float(a) for a in order_amplitudes(cycle, min(10, n // 2 - 1))],
+        "floquet_multipliers_abs": [float(a) for a in np.abs(np.asarray(periodic.multipliers))],
+        "stable": bool(periodic.stable),
+    }
+    if args.plot:
+        from . import plotting
+
+        ax = plotting.dte_history(time * 1e3, dte, xlabel="time (ms)")
+        ax.set_title(f"{model.pair.name}: {args.speed_rpm} rpm, mu = {float(op.mu):g}, "
+                     f"zeta = {float(op.zeta):g}")
+        _save_figure(ax, args.plot)
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        for key, value in summary.items():
+            print(f"{key:26s} {value}")
+
+
 def _mm(x: float) -> str:
     return f"{x * 1e3:.6g} mm ({x / 0.0254:.6g} in)"
 
@@ -75,17 +270,50 @@ def build_parser() -> argparse.ArgumentParser:
     _add_pair_options(p)
     p.add_argument("--json", action="store_true", help="one JSON object in SI units")
     p.set_defaults(func=_cmd_geometry)
+
+    p = sub.add_parser("stiffness", help="mesh stiffness and load sharing over one mesh cycle")
+    _add_pair_options(p)
+    _add_stiffness_options(p, "ltca", "--model")
+    p.add_argument("--torque", metavar="Q", help="pinion torque for ltca, e.g. '2000 lbf*in'")
+    p.add_argument("--samples-per-cycle", type=int, default=512)
+    p.add_argument("--out", metavar="FILE.csv")
+    p.add_argument("--plot", metavar="FILE.png")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=_cmd_stiffness)
+
+    p = sub.add_parser("simulate", help="dynamic transmission error at one operating point")
+    _add_pair_options(p)
+    p.add_argument("--speed-rpm", required=True, metavar="X", help="pinion speed (rpm)")
+    p.add_argument("--torque", metavar="Q", help="pinion torque, e.g. '2000 lbf*in'")
+    p.add_argument("--mu", default="0", metavar="M", help="friction coefficient (default 0)")
+    p.add_argument("--damping-ratio", default="0.05", metavar="Z", help="default 0.05")
+    _add_stiffness_options(p, "ltca", "--stiffness")
+    p.add_argument("--method", choices=("periodic", "march"), default="periodic")
+    p.add_argument("--cycles", type=int, default=60, help="mesh cycles to march (default 60)")
+    p.add_argument("--samples-per-cycle", type=int, default=256)
+    p.add_argument("--friction-on-elastic-only", action="store_true",
+                   help="the paper's Eq. 9 variant: friction on k_i delta only")
+    p.add_argument("--out", required=True, metavar="FILE.csv")
+    p.add_argument("--plot", metavar="FILE.png")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=_cmd_simulate)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    from .dynamics.march import SolverError
+    from .dynamics.periodic import UnstableError
+
     try:
         args.func(args)
     except GearInputError as err:
         print(f"gearjax: error: {err}", file=sys.stderr)
         return 2
+    except (UnstableError, SolverError) as err:
+        print(f"gearjax: {type(err).__name__}: {err}", file=sys.stderr)
+        return 3
     return 0
 
 

@@ -40,10 +40,10 @@ class Operating(eqx.Module):
         zeta: damping ratio of the mean mesh.
     """
 
-    speed: Float[Array, "..."]
-    torque: Float[Array, "..."]
-    mu: Float[Array, "..."]
-    zeta: Float[Array, "..."]
+    speed: Float[Array, ...]
+    torque: Float[Array, ...]
+    mu: Float[Array, ...]
+    zeta: Float[Array, ...]
 
     def __init__(self, speed, torque, mu=0.0, zeta=0.0):
         self.speed = jnp.asarray(speed, dtype=float)
@@ -68,17 +68,20 @@ class DTEModel(eqx.Module):
     """
 
     stiffness: StiffnessModel
-    friction_on_elastic_only: bool = eqx.field(static=True, default=False)
-    profile_error: Callable | None = eqx.field(static=True, default=None)
+    mean_stiffness: Float[Array, ""]
+    friction_on_elastic_only: bool = eqx.field(static=True)
+    profile_error: Callable | None = eqx.field(static=True)
+
+    def __init__(self, stiffness: StiffnessModel, friction_on_elastic_only: bool = False,
+                 profile_error: Callable | None = None):
+        self.stiffness = stiffness
+        self.mean_stiffness = mean_stiffness(stiffness)  # k_bar (N/m), mean over a cycle
+        self.friction_on_elastic_only = bool(friction_on_elastic_only)
+        self.profile_error = profile_error
 
     @property
     def pair(self):
         return self.stiffness.pair
-
-    @property
-    def mean_stiffness(self) -> Array:
-        """``k_bar`` (N/m), the mean total mesh stiffness over a cycle."""
-        return mean_stiffness(self.stiffness)
 
     def natural_frequency(self) -> Array:
         """``omega_n = sqrt(k_bar / m_e)`` (rad/s)."""

@@ -107,9 +107,9 @@ class SteadyState(eqx.Module):
     xi: Float[Array, "... M"]
     dxi: Float[Array, "... M"]
     multipliers: Complex[Array, "... 2"]
-    stable: Bool[Array, "..."]
-    det_phi: Float[Array, "..."]
-    det_expected: Float[Array, "..."]
+    stable: Bool[Array, ...]
+    det_phi: Float[Array, ...]
+    det_expected: Float[Array, ...]
 
 
 def _matmul_aff(a, b):

@@ -39,7 +39,7 @@ class StiffnessModel(eqx.Module):
         tau = jnp.asarray(tau)
         return jnp.mod(tau, 1.0)[..., None] + jnp.asarray(self.slots, dtype=tau.dtype)
 
-    def total_stiffness(self, tau: ArrayLike) -> Float[Array, "..."]:
+    def total_stiffness(self, tau: ArrayLike) -> Float[Array, ...]:
         """Total mesh stiffness ``k(tau) = sum_j k_j(tau)`` (N/m)."""
         return self.pair_stiffness(tau).sum(-1)
 
@@ -65,6 +65,12 @@ class Scaled(StiffnessModel):
         return self.base.jump_phases()
 
 
+@eqx.filter_jit
+def evaluate(model: StiffnessModel, tau: ArrayLike) -> Array:
+    """``model.pair_stiffness(tau)``, compiled (eager evaluation of the heavier models is slow)."""
+    return model.pair_stiffness(tau)
+
+
 def segment_nodes(breaks: ArrayLike, order: int) -> tuple[np.ndarray, np.ndarray]:
     """Gauss-Legendre nodes and weights on each interval between sorted ``breaks``."""
     x, w = np.polynomial.legendre.leggauss(order)
@@ -86,7 +92,7 @@ def cycle_breaks(model: StiffnessModel, pieces: int = 16, extra=()) -> np.ndarra
 def mean_stiffness(model: StiffnessModel, order: int = 12) -> Array:
     """Mean total stiffness over one mesh cycle (N/m), integrated piecewise between jumps."""
     nodes, weights = segment_nodes(cycle_breaks(model), order)
-    return jnp.sum(jnp.asarray(weights) * model.total_stiffness(jnp.asarray(nodes)))
+    return jnp.sum(jnp.asarray(weights) * evaluate(model, jnp.asarray(nodes)).sum(-1))
 
 
 def scale_to_mean(model: StiffnessModel, mean: ArrayLike) -> Scaled:

@@ -190,20 +190,18 @@ class LoadedContact(StiffnessModel):
 
     def _find_kinks(self) -> tuple[float, ...]:
         """Phases where a pair starts or stops carrying load (kinks), by bisection."""
+        loads_of = _loaded_jit
         tau = np.linspace(0.0, 1.0, 4097)
-        loads = np.asarray(self.pair_loads(jnp.asarray(tau)))
-        kinks = set()
-        for j in range(loads.shape[1]):
-            on = loads[:, j] > 0
-            for i in np.nonzero(on[1:] != on[:-1])[0]:
-                lo, hi = tau[i], tau[i + 1]
-                for _ in range(50):
-                    mid = 0.5 * (lo + hi)
-                    if (float(self.pair_loads(jnp.asarray([mid]))[0, j]) > 0) == on[i]:
-                        lo = mid
-                    else:
-                        hi = mid
-                kinks.add(float(0.5 * (lo + hi)) % 1.0)
+        on = np.asarray(loads_of(self, jnp.asarray(tau)))
+        rows, slots = np.nonzero(on[1:] != on[:-1])
+        lo, hi = tau[rows], tau[rows + 1]
+        start_on = on[rows, slots]
+        for _ in range(52):
+            mid = 0.5 * (lo + hi)
+            now = np.asarray(loads_of(self, jnp.asarray(mid)))[np.arange(mid.size), slots]
+            same = now == start_on
+            lo, hi = np.where(same, mid, lo), np.where(same, hi, mid)
+        kinks = {float(x) % 1.0 for x in 0.5 * (lo + hi)}
         # the base curve is held constant outside the path (a kink at entry and exit), and tip
         # relief starts with a kink (linear) or a curvature jump (parabolic)
         p = self.pair
@@ -215,3 +213,8 @@ class LoadedContact(StiffnessModel):
                 s = lam if i == 0 else float(p.line_of_action_length) - lam
                 kinks.add(((s - float(p.s_A)) / float(p.base_pitch)) % 1.0)
         return tuple(sorted(kinks))
+
+
+@eqx.filter_jit
+def _loaded_jit(model: LoadedContact, tau):
+    return model.pair_loads(tau) > 0

@@ -1,0 +1,60 @@
+"""Post-processing: DTE statistics, mesh-order amplitudes, spectra, per-pair forces."""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, ArrayLike
+
+from .model import DTEModel, Operating
+
+
+def dte_statistics(dte: ArrayLike) -> dict[str, Array]:
+    """Peak-to-peak, mean and RMS about the mean of DTE samples over the last axis (m)."""
+    dte = jnp.asarray(dte)
+    mean = dte.mean(-1)
+    return {"ptp": dte.max(-1) - dte.min(-1), "mean": mean,
+            "rms": jnp.sqrt(jnp.mean((dte - mean[..., None]) ** 2, -1))}
+
+
+def order_amplitudes(dte_cycle: ArrayLike, orders: int = 10) -> Array:
+    """Amplitudes (m) of mesh orders ``1 .. orders`` of one periodic cycle of uniform samples.
+
+    ``A_n = 2 |X_n| / M`` with ``X = FFT(delta)``: the amplitude of ``A_n cos(2 pi n tau + p)``.
+    """
+    dte_cycle = jnp.asarray(dte_cycle)
+    m = dte_cycle.shape[-1]
+    if orders >= m // 2:
+        raise ValueError(f"orders={orders} needs more than {2 * orders} samples per cycle")
+    spec = jnp.fft.rfft(dte_cycle, axis=-1)
+    return 2 * jnp.abs(spec[..., 1:orders + 1]) / m
+
+
+def spectrum(trace: ArrayLike, dt: float, window: str = "hann") -> tuple[np.ndarray, np.ndarray]:
+    """Single-sided amplitude spectrum of a marched trace: frequencies (Hz), amplitudes (m).
+
+    The mean is removed; a Hann window is amplitude-corrected (its coherent gain is 1/2), so a
+    sinusoid falling on a bin shows its amplitude.
+    """
+    x = np.asarray(trace, dtype=float)
+    x = x - x.mean()
+    n = x.size
+    w = np.hanning(n) if window == "hann" else np.ones(n)
+    spec = np.fft.rfft(x * w)
+    amp = 2 * np.abs(spec) / w.sum()
+    return np.fft.rfftfreq(n, dt), amp
+
+
+def pair_forces(model: DTEModel, op: Operating, phase: ArrayLike, dte: ArrayLike,
+                dte_rate: ArrayLike) -> dict[str, Array]:
+    """Per-slot normal loads ``N_j`` (N) and friction forces ``mu sigma_j N_j`` (N).
+
+    ``N_j = k_j (delta - e_j) + c_j (delta' - e_j')`` with ``c_j = 2 zeta sqrt(m_e/k_bar) k_j``.
+    """
+    t = model.slot_terms(jnp.asarray(phase))
+    k = t["k"]
+    c = 2 * op.zeta * jnp.sqrt(model.pair.effective_mass / model.mean_stiffness) * k
+    tc = model.pair.mesh_period(op.speed)
+    normal = k * (jnp.asarray(dte)[..., None] - t["e"]) + c * (
+        jnp.asarray(dte_rate)[..., None] - t["de"] / tc)
+    return {"normal": normal, "friction": op.mu * t["sigma"] * normal}

@@ -1,0 +1,226 @@
+"""Parameter sweeps: periodic steady states over speed x torque x mu x zeta grids.
+
+Every point of a sweep shares the stiffness model's phase grid and the coefficients at its
+Gauss points (computed once per torque), so a point costs one pass over one mesh cycle of 2x2
+affine maps. Points are batched with ``vmap`` in chunks that bound memory, and each chunk is
+sharded across all JAX devices (``jax.sharding``): one code path for a laptop, a GPU, several
+GPUs, or several hosts after ``jax.distributed.initialize()``.
+
+The result is an :class:`xarray.Dataset` with labelled dimensions and units (see
+:func:`sweep`); :func:`save` writes it as netCDF.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import xarray as xr
+from jax.sharding import Mesh, NamedSharding, PartitionSpec
+
+from .dynamics.model import DTEModel, Operating, check_operating
+from .dynamics.periodic import cycle_coefficients, make_grid, steady_state
+from .dynamics.post import order_amplitudes
+from .errors import GearInputError
+from .geometry import geometry_summary
+
+
+@eqx.filter_jit
+def _batch(model: DTEModel, coef, speed, torque, mu, zeta, orders: int):
+    def one(s, t, m, z):
+        return steady_state(model, Operating(s, t, m, z), coef)
+
+    ss = jax.vmap(one)(speed, torque, mu, zeta)
+    xs = model.static_deflection(torque)
+    dte = jnp.where(ss.stable[:, None], ss.xi * xs[:, None], jnp.nan)
+    return {
+        "dte_m": dte,
+        "order_amplitude_m": order_amplitudes(dte, orders),
+        "floquet_multiplier_abs": jnp.abs(ss.multipliers),
+        "stable": ss.stable,
+    }
+
+
+_coefficients = eqx.filter_jit(cycle_coefficients)
+
+
+def _sharded(values: np.ndarray, sharding) -> jax.Array:
+    return jax.make_array_from_callback(values.shape, sharding, lambda index: values[index])
+
+
+def sweep(
+    model: DTEModel | Callable[[float], DTEModel],
+    speed_rpm: Sequence[float],
+    mu: Sequence[float] = (0.0,),
+    damping_ratio: Sequence[float] = (0.05,),
+    torque: Sequence[float] = (),
+    *,
+    samples_per_cycle: int = 256,
+    orders: int = 10,
+    chunk_size: int = 1024,
+    substeps: int | None = None,
+    progress: bool = True,
+    devices: Sequence[jax.Device] | None = None,
+) -> xr.Dataset:
+    """Periodic steady-state DTE over a grid of operating points.
+
+    Args:
+        model: a :class:`DTEModel`, used for every torque (its stiffness does not depend on
+            the load), or a function ``torque (N m) -> DTEModel`` called once per torque (for a
+            load-dependent LTCA stiffness).
+        speed_rpm: pinion speeds (rpm). mu: friction coefficients. damping_ratio: zeta values.
+        torque: pinion torques (N m); at least one.
+        samples_per_cycle: DTE samples per mesh cycle (the ``phase`` dimension).
+        orders: mesh orders ``1 .. orders`` reported.
+        chunk_size: points per batch (bounds memory: about 100 kB per point at the default
+            grid); rounded up to a multiple of the device count.
+        devices: devices to shard over (default all of ``jax.devices()``).
+
+    Returns:
+        Dataset with dims ``(torque_n_m, damping_ratio, mu, speed_rpm, phase | order |
+        multiplier)``, where the torque and damping dims appear only when more than one value
+        is given (otherwise they are scalar coordinates). Variables: ``dte_m``,
+        ``order_amplitude_m``, ``dte_ptp_m``, ``dte_mean_m``, ``dte_rms_m``,
+        ``floquet_multiplier_abs``, ``stable`` (False: parametrically unstable, DTE NaN) and
+        ``contact_loss`` (True: the steady-state DTE reaches zero, so the teeth would separate,
+        which this linear model cannot represent: such values are not physical).
+    """
+    speeds = np.atleast_1d(np.asarray(speed_rpm, dtype=float))
+    mus = np.atleast_1d(np.asarray(mu, dtype=float))
+    zetas = np.atleast_1d(np.asarray(damping_ratio, dtype=float))
+    torques = np.atleast_1d(np.asarray(torque, dtype=float))
+    for name, arr in (("speed_rpm", speeds), ("mu", mus), ("damping_ratio", zetas),
+                      ("torque", torques)):
+        if arr.size == 0:
+            raise GearInputError(name, [], "needs at least one value")
+    check_operating(Operating(speeds * 2 * np.pi / 60, torques, 0.0, 0.0))
+    check_operating(Operating(1.0, 1.0, mus, zetas))
+    devices = list(devices or jax.devices())
+    mesh = Mesh(np.array(devices), ("points",))
+    sharding = NamedSharding(mesh, PartitionSpec("points"))
+    chunk = int(math.ceil(chunk_size / len(devices)) * len(devices))
+
+    omega = speeds * 2 * np.pi / 60
+    z_g, m_g, s_g = np.meshgrid(zetas, mus, omega, indexing="ij")
+    n_points = s_g.size
+    n_chunks = int(math.ceil(n_points / chunk))
+    shape = (zetas.size, mus.size, speeds.size)
+    out: dict[str, list[np.ndarray]] = {}
+    bar = _progress(progress and n_chunks * torques.size > 1, n_chunks * torques.size)
+    models = []
+    for t in torques:
+        m = model(float(t)) if callable(model) and not isinstance(model, DTEModel) else model
+        models.append(m)
+        grid = make_grid(m, omega, samples_per_cycle, substeps)
+        coef = _coefficients(m, grid)
+        per_torque: dict[str, list[np.ndarray]] = {}
+        for c in range(n_chunks):
+            sl = slice(c * chunk, (c + 1) * chunk)
+            cols = [a.ravel()[sl] for a in (s_g, m_g, z_g)]
+            pad = chunk - cols[0].size
+            cols = [np.concatenate([a, np.full(pad, a[-1])]) for a in cols]
+            sp, mu_c, ze = (_sharded(a, sharding) for a in cols)
+            tq = _sharded(np.full(chunk, t), sharding)
+            res = _batch(m, coef, sp, tq, mu_c, ze, orders)
+            for key, val in res.items():
+                per_torque.setdefault(key, []).append(np.asarray(val)[:chunk - pad])
+            bar.update(1)
+        for key, parts in per_torque.items():
+            arr = np.concatenate(parts)
+            out.setdefault(key, []).append(arr.reshape(shape + arr.shape[1:]))
+    bar.close()
+    return _dataset(models[0], {k: np.stack(v) for k, v in out.items()}, torques, zetas, mus,
+                    speeds, samples_per_cycle, orders, grid.substeps, len(devices))
+
+
+class _NoBar:
+    def update(self, n):
+        pass
+
+    def close(self):
+        pass
+
+
+def _progress(enabled: bool, total: int):
+    if not enabled:
+        return _NoBar()
+    from tqdm.auto import tqdm
+
+    return tqdm(total=total, desc="sweep", unit="chunk")
+
+
+def _dataset(model, out, torques, zetas, mus, speeds, m, orders, substeps, n_devices):
+    from . import __version__
+
+    dims = ["torque_n_m", "damping_ratio", "mu", "speed_rpm"]
+    dte = out["dte_m"]
+    stats = {
+        "dte_ptp_m": dte.max(-1) - dte.min(-1),
+        "dte_mean_m": dte.mean(-1),
+        "dte_rms_m": np.sqrt(np.mean((dte - dte.mean(-1, keepdims=True)) ** 2, -1)),
+        "contact_loss": np.nan_to_num(dte.min(-1), nan=1.0) <= 0,
+    }
+    variables = {
+        "dte_m": (dims + ["phase"], dte, "m", "steady-state dynamic transmission error"),
+        "order_amplitude_m": (dims + ["order"], out["order_amplitude_m"], "m",
+                              "amplitude of mesh order n of the DTE"),
+        "dte_ptp_m": (dims, stats["dte_ptp_m"], "m", "peak-to-peak DTE"),
+        "dte_mean_m": (dims, stats["dte_mean_m"], "m", "mean DTE"),
+        "dte_rms_m": (dims, stats["dte_rms_m"], "m", "RMS of the DTE about its mean"),
+        "floquet_multiplier_abs": (dims + ["multiplier"], out["floquet_multiplier_abs"], "1",
+                                   "moduli of the two Floquet multipliers"),
+        "stable": (dims, out["stable"], "1", "no Floquet multiplier outside the unit circle"),
+        "contact_loss": (dims, stats["contact_loss"], "1",
+                         "steady-state DTE reaches zero: the teeth would separate"),
+    }
+    pair = model.pair
+    mesh_hz = speeds / 60 * pair.pinion.teeth
+    ds = xr.Dataset(
+        {k: (d, v, {"units": u, "long_name": ln}) for k, (d, v, u, ln) in variables.items()},
+        coords={
+            "torque_n_m": ("torque_n_m", torques, {"units": "N m"}),
+            "damping_ratio": ("damping_ratio", zetas, {"units": "1"}),
+            "mu": ("mu", mus, {"units": "1", "long_name": "Coulomb friction coefficient"}),
+            "speed_rpm": ("speed_rpm", speeds, {"units": "rpm", "long_name": "pinion speed"}),
+            "phase": ("phase", np.arange(m) / m, {"units": "1", "long_name": "mesh phase t/t_c"}),
+            "order": ("order", np.arange(1, orders + 1), {"units": "1"}),
+            "multiplier": ("multiplier", [0, 1]),
+            "mesh_frequency_hz": ("speed_rpm", mesh_hz, {"units": "Hz"}),
+        },
+    )
+    for dim in ("torque_n_m", "damping_ratio"):
+        if ds.sizes[dim] == 1:
+            ds = ds.squeeze(dim)
+    ds["contact_loss"] = ds["contact_loss"].astype(np.int8)
+    ds["stable"] = ds["stable"].astype(np.int8)
+    geom = geometry_summary(pair)
+    attrs = {f"geometry_{k}": v for k, v in geom.items()}
+    attrs.update({
+        "gearjax_version": __version__,
+        "stiffness_model": type(model.stiffness).__name__
+        + (f"({type(model.stiffness.base).__name__})" if hasattr(model.stiffness, "base") else ""),
+        "mean_stiffness_n_per_m": float(model.mean_stiffness),
+        "natural_frequency_hz": float(model.natural_frequency()) / (2 * np.pi),
+        "friction_on_elastic_only": int(model.friction_on_elastic_only),
+        "friction_law": "Coulomb, mu N_j, direction sgn(s_P - s_j), nominal kinematics",
+        "damping": "c_j = 2 zeta sqrt(m_e / k_bar) k_j",
+        "solver": "exact periodic steady state, Magnus-4 over one mesh cycle",
+        "samples_per_cycle": m,
+        "substeps_per_sample": substeps,
+        "devices": n_devices,
+        "youngs_modulus_pa": float(pair.youngs_modulus),
+        "poisson_ratio": float(pair.poisson_ratio),
+        "pinion_inertia_kg_m2": float(pair.pinion.inertia),
+        "gear_inertia_kg_m2": float(pair.gear.inertia),
+    })
+    ds.attrs.update({k: (str(v) if isinstance(v, str) else v) for k, v in attrs.items()})
+    return ds
+
+
+def save(ds: xr.Dataset, path) -> None:
+    """Write a sweep dataset to netCDF (h5netcdf engine)."""
+    ds.to_netcdf(path, engine="h5netcdf")
