@@ -11,6 +11,8 @@ import json
 import math
 import sys
 
+import numpy as np
+
 from .errors import GearInputError
 
 
@@ -259,6 +261,49 @@ def _cmd_simulate(args) -> None:
             print(f"{key:26s} {value}")
 
 
+def _cmd_sweep(args) -> None:
+    import time
+
+    from .study import (
+        StudySettings,
+        paper_mean_stiffness,
+        parse_list,
+        parse_range,
+        run_study,
+    )
+
+    start = time.perf_counter()
+    if not args.preset and not args.pair:
+        args.preset = "nasa-art"
+    pair_file = _load(args)
+    speeds = parse_range("--speed-rpm", args.speed_rpm)
+    if speeds.size == 0 or not (speeds > 0).all():
+        raise GearInputError("--speed-rpm", args.speed_rpm, "speeds must be greater than zero")
+    torques = (parse_list("--torque", args.torque, "torque") if args.torque
+               else ((pair_file.input_torque,) if pair_file.input_torque else ()))
+    if args.mean_stiffness is None:
+        mean = paper_mean_stiffness() if (args.preset or "").lower() == "nasa-art" else None
+    elif args.mean_stiffness.lower() == "none":
+        mean = None
+    else:
+        mean = _quantity("--mean-stiffness", args.mean_stiffness, "stiffness")
+    default_study = args.torque is None and torques
+    settings = StudySettings(
+        speed_rpm=speeds, mu=parse_list("--mu", args.mu),
+        damping_ratio=parse_list("--damping-ratio", args.damping_ratio), torque=torques,
+        stiffness=args.model, table=args.table, mean_stiffness=mean,
+        friction_on_elastic_only=args.friction_on_elastic_only,
+        torque_study=tuple(torques[0] * np.linspace(0.25, 1.5, 11)) if default_study else (),
+        samples_per_cycle=args.samples_per_cycle,
+    )
+    results = run_study(pair_file, settings, args.out, progress=not args.quiet,
+                        log=(lambda *a: None) if args.quiet else print)
+    for path in results["files"]:
+        print(path)
+    if not args.quiet:
+        print(f"done in {time.perf_counter() - start:.1f} s")
+
+
 def _mm(x: float) -> str:
     return f"{x * 1e3:.6g} mm ({x / 0.0254:.6g} in)"
 
@@ -297,7 +342,44 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot", metavar="FILE.png")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=_cmd_simulate)
+
+    p = sub.add_parser("sweep", help="speed sweep (the main job): netCDF results and figures",
+                       description="With no arguments: the paper's study on NASA-ART "
+                       "(1000-15000 rpm in 10 rpm steps, mu = 0 and 0.1, 2000 lbf in, mean "
+                       "stiffness 4.56e6 lbf/in) plus its torque study at 2000 rpm.")
+    group = p.add_mutually_exclusive_group()
+    group.add_argument("--preset", metavar="NAME", help="built-in gear pair (default nasa-art)")
+    group.add_argument("--pair", metavar="FILE.toml", help="gear definition file")
+    p.add_argument("--speed-rpm", default="1000:15000:10", metavar="START:STOP:STEP",
+                   help="speeds in rpm, STOP included, or a comma list (default 1000:15000:10)")
+    p.add_argument("--torque", metavar="Q[,Q...]",
+                   help="pinion torque(s), e.g. '2000 lbf*in' (default: the gear file's)")
+    p.add_argument("--mu", default="0,0.1", metavar="LIST", help="default 0,0.1")
+    p.add_argument("--damping-ratio", default="0.05", metavar="LIST", help="default 0.05")
+    _add_stiffness_options(p, "ltca", "--stiffness")
+    p.add_argument("--friction-on-elastic-only", action="store_true")
+    p.add_argument("--samples-per-cycle", type=int, default=256)
+    p.add_argument("--out", default="gearjax-sweep", metavar="DIR",
+                   help="output folder (default gearjax-sweep)")
+    p.add_argument("--quiet", action="store_true", help="no progress output")
+    p.set_defaults(func=_cmd_sweep)
     return parser
+
+
+def _enable_compilation_cache() -> None:
+    """Keep compiled XLA programs between runs (the cache lives in the user's cache folder)."""
+    import os
+
+    import jax
+
+    folder = os.environ.get("GEARJAX_CACHE_DIR",
+                            os.path.join(os.path.expanduser("~"), ".cache", "gearjax", "xla"))
+    try:
+        os.makedirs(folder, exist_ok=True)
+        jax.config.update("jax_compilation_cache_dir", folder)
+        jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
+    except OSError:  # a read-only home: run without the cache
+        pass
 
 
 def main(argv: list[str] | None = None) -> int:

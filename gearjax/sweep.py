@@ -102,11 +102,11 @@ def sweep(
     devices = list(devices or jax.devices())
     mesh = Mesh(np.array(devices), ("points",))
     sharding = NamedSharding(mesh, PartitionSpec("points"))
-    chunk = int(math.ceil(chunk_size / len(devices)) * len(devices))
-
     omega = speeds * 2 * np.pi / 60
     z_g, m_g, s_g = np.meshgrid(zetas, mus, omega, indexing="ij")
     n_points = s_g.size
+    chunk = min(chunk_size, n_points)
+    chunk = int(math.ceil(chunk / len(devices)) * len(devices))
     n_chunks = int(math.ceil(n_points / chunk))
     shape = (zetas.size, mus.size, speeds.size)
     out: dict[str, list[np.ndarray]] = {}

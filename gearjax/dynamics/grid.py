@@ -27,7 +27,7 @@ class PhaseGrid(eqx.Module):
     gauss: Float[Array, "2 M q"]
     piece_index: Array  # (2, M, q): which smooth piece each Gauss point lies in
     piece_x: Array  # (2, M, q): its position in that piece, mapped to [-1, 1]
-    pieces: tuple[float, ...] = eqx.field(static=True)  # smooth pieces of the coefficients
+    pieces: Float[Array, " S"]  # edges of the smooth pieces of the coefficients
 
     @property
     def samples_per_cycle(self) -> int:
@@ -84,4 +84,4 @@ def build_grid(jumps, samples_per_cycle: int, substeps: int) -> PhaseGrid:
     idx = np.clip(np.searchsorted(pieces, gauss, side="right") - 1, 0, lo.size - 1)
     x = (2 * gauss - (lo + hi)[idx]) / (hi - lo)[idx]
     return PhaseGrid(start=starts, h=widths, gauss=gauss, piece_index=idx, piece_x=x,
-                     pieces=tuple(pieces.tolist()))
+                     pieces=pieces)

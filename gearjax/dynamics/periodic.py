@@ -73,12 +73,12 @@ def cycle_coefficients(model: DTEModel, grid: PhaseGrid, degree: int | None = 16
     """
     if degree is None:
         return CycleCoefficients(grid, *_slot_sums(model, grid.gauss))
-    breaks = np.asarray(grid.pieces)
+    breaks = jnp.asarray(grid.pieces)
     lo, hi = breaks[:-1], breaks[1:]
     n = degree + 1
     x_nodes = np.cos(np.pi * (np.arange(n) + 0.5) / n)  # Chebyshev points of the first kind
     nodes = 0.5 * (hi - lo)[:, None] * x_nodes + 0.5 * (hi + lo)[:, None]  # (S, n)
-    sums = _slot_sums(model, jnp.asarray(nodes))
+    sums = _slot_sums(model, nodes)
     # coefficients: c_k = (2 - [k == 0]) / n * sum_i f(x_i) T_k(x_i)
     t_mat = np.cos(np.outer(np.arange(n), np.pi * (np.arange(n) + 0.5) / n)) * 2 / n
     t_mat[0] /= 2

@@ -127,7 +127,7 @@ class LoadedContact(StiffnessModel):
     torque: Float[Array, ""]
     relief: tuple[TipRelief, TipRelief]
     slots: tuple[int, ...] = eqx.field(static=True)
-    _kinks: tuple[float, ...] = eqx.field(static=True)
+    kinks: Float[Array, " n"]  # concrete phases, a leaf so that other torques reuse compiles
 
     def __init__(self, pair, base, torque, relief=None):
         torque_f = float(torque)
@@ -139,8 +139,8 @@ class LoadedContact(StiffnessModel):
         self.relief = relief if relief is not None else (no_relief(pair, 0), no_relief(pair, 1))
         eps = float(pair.contact_ratio)
         self.slots = tuple(range(math.floor(-EXTENSION), math.ceil(eps + EXTENSION)))
-        self._kinks = ()
-        self._kinks = self._find_kinks()
+        self.kinks = jnp.zeros(0)
+        self.kinks = jnp.asarray(self._find_kinks())
 
     # --- the single-pair pieces ------------------------------------------------------------
     def _curve(self, u: Array) -> Array:
@@ -186,7 +186,7 @@ class LoadedContact(StiffnessModel):
         return loads / delta[..., None]
 
     def jump_phases(self):
-        return self._kinks
+        return tuple(float(k) for k in np.asarray(self.kinks))
 
     def _find_kinks(self) -> tuple[float, ...]:
         """Phases where a pair starts or stops carrying load (kinks), by bisection."""

@@ -1,0 +1,169 @@
+"""The paper's speed study (Gunda & Singh 2003, Figs. 8-14) as one function: the main job.
+
+:func:`run_study` sweeps speed x mu (x torque x zeta) at the periodic steady state, adds the
+torque study at one speed (Fig. 14), writes the netCDF files and every figure into a folder,
+and returns the datasets. ``gearjax sweep`` calls it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .dynamics.model import DTEModel
+from .errors import GearInputError
+from .gearfile import PairFile
+from .stiffness.factory import build_stiffness
+from .sweep import save, sweep
+from .units import registry
+
+PAPER_MEAN_STIFFNESS = "4.56e6 lbf/in"
+"""The paper's External2D mean mesh stiffness of NASA-ART."""
+
+
+@dataclass
+class StudySettings:
+    """What to sweep (SI units; speeds in rpm) and how to model it."""
+
+    speed_rpm: np.ndarray
+    mu: tuple[float, ...] = (0.0, 0.1)
+    damping_ratio: tuple[float, ...] = (0.05,)
+    torque: tuple[float, ...] = ()
+    stiffness: str = "ltca"
+    table: str | None = None
+    mean_stiffness: float | None = None
+    friction_on_elastic_only: bool = False
+    torque_study_rpm: float | None = 2000.0
+    torque_study: tuple[float, ...] = field(default_factory=tuple)
+    samples_per_cycle: int = 256
+
+
+def model_for(pair_file: PairFile, s: StudySettings):
+    """``torque -> DTEModel`` (LTCA depends on the load) or one model for all torques."""
+    def build(torque: float) -> DTEModel:
+        k = build_stiffness(pair_file, s.stiffness, table=s.table, torque=torque,
+                            mean=s.mean_stiffness)
+        return DTEModel(k, friction_on_elastic_only=s.friction_on_elastic_only)
+
+    return build if s.stiffness == "ltca" else build(s.torque[0])
+
+
+def run_study(pair_file: PairFile, s: StudySettings, out: str | Path, progress: bool = True,
+              log=print) -> dict:
+    """Run the sweep (and the torque study), write ``sweep.nc`` and figures to ``out``."""
+    out = Path(out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise GearInputError("--out", str(out), f"cannot be created ({err.strerror})") from None
+    if not s.torque:
+        raise GearInputError("--torque", None, "is required (the gear file has no input_torque)")
+    build = model_for(pair_file, s)
+    log(f"sweep: {len(s.speed_rpm)} speeds x {len(s.mu)} mu x {len(s.damping_ratio)} zeta x "
+        f"{len(s.torque)} torque(s), stiffness {s.stiffness}")
+    ds = sweep(build, s.speed_rpm, s.mu, s.damping_ratio, s.torque,
+               samples_per_cycle=s.samples_per_cycle, progress=progress)
+    save(ds, out / "sweep.nc")
+    results = {"sweep": ds, "files": [out / "sweep.nc"]}
+    if s.torque_study and s.torque_study_rpm is not None:
+        log(f"torque study: {len(s.torque_study)} torques at {s.torque_study_rpm:g} rpm")
+        ts = sweep(build, [s.torque_study_rpm], s.mu, s.damping_ratio[:1], s.torque_study,
+                   samples_per_cycle=s.samples_per_cycle, progress=False)
+        save(ts, out / "torque_study.nc")
+        results["torque_study"] = ts
+        results["files"].append(out / "torque_study.nc")
+    model = build(s.torque[0]) if callable(build) and not isinstance(build, DTEModel) else build
+    results["files"] += write_figures(results, model, out)
+    unstable = int((ds["stable"] == 0).sum())
+    lost = int(ds["contact_loss"].sum())
+    log(f"points: {ds['dte_ptp_m'].size}, unstable: {unstable}, teeth separate: {lost}")
+    return results
+
+
+def write_figures(results: dict, model: DTEModel, out: Path) -> list[Path]:
+    import matplotlib.pyplot as plt
+
+    from . import plotting
+    from .stiffness import evaluate
+
+    ds = results["sweep"]
+    if "torque_n_m" in ds.dims:
+        ds = ds.isel(torque_n_m=0)
+    if "damping_ratio" in ds.dims:
+        ds = ds.isel(damping_ratio=0)
+    files = []
+
+    def save_fig(ax, name):
+        fig = ax.figure
+        path = out / name
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        files.append(path)
+
+    amp = np.asarray(ds["order_amplitude_m"])
+    finite = amp[np.isfinite(amp) & (amp > 0)]
+    vmax = float(np.log10(finite.max())) if finite.size else None
+    vmin = vmax - 4 if vmax is not None else None
+    mus = [float(m) for m in np.atleast_1d(ds.mu.values)]
+    for mu in mus:
+        save_fig(plotting.order_map(ds, mu, vmin=vmin, vmax=vmax), f"order_rpm_mu{mu:g}.png")
+        save_fig(plotting.frequency_map(ds, mu, vmin=vmin, vmax=vmax),
+                 f"frequency_rpm_mu{mu:g}.png")
+        save_fig(plotting.waterfall(ds, mu), f"waterfall_mu{mu:g}.png")
+    if 0.0 in mus and len(mus) > 1:
+        mu = max(mus)
+        save_fig(plotting.difference_map(ds, mu, 0.0, "order"), "difference_order.png")
+        save_fig(plotting.difference_map(ds, mu, 0.0, "frequency"), "difference_frequency.png")
+    save_fig(plotting.ptp_vs_speed(ds), "ptp_vs_speed.png")
+    if "torque_study" in results:
+        save_fig(plotting.ptp_vs_torque(results["torque_study"]), "ptp_vs_torque.png")
+    phase = np.arange(512) / 512
+    pairs = np.asarray(evaluate(model.stiffness, phase))
+    save_fig(plotting.stiffness_history(phase, pairs.sum(-1), pairs), "stiffness.png")
+    ax = None
+    rpm = np.asarray(ds.speed_rpm)
+    for target in (rpm[0], np.median(rpm), rpm[-1]):
+        sel = ds.sel(speed_rpm=target, method="nearest")
+        ax = plotting.dte_history(ds.phase, sel["dte_m"].sel(mu=max(mus)), ax=ax,
+                                  label=f"{float(sel.speed_rpm):g} rpm, mu = {max(mus):g}")
+    save_fig(ax, "dte_histories.png")
+    return files
+
+
+def parse_range(option: str, text: str) -> np.ndarray:
+    """``START:STOP:STEP`` (STOP included) or a comma list, as floats."""
+    try:
+        if ":" in text:
+            start, stop, step = (float(x) for x in text.split(":"))
+            if not step > 0 or stop < start:
+                raise ValueError
+            n = int(np.floor((stop - start) / step + 1e-9)) + 1
+            return start + step * np.arange(n)
+        return np.array([float(x) for x in text.split(",")])
+    except ValueError:
+        raise GearInputError(option, text, "must be START:STOP:STEP (STOP included, STEP > 0) "
+                             "or a comma-separated list") from None
+
+
+def parse_list(option: str, text: str, dimension: str | None = None) -> tuple[float, ...]:
+    """A comma-separated list of numbers, or of quantities with units for ``dimension``."""
+    from .units import parse_quantity
+
+    values = []
+    for item in text.split(","):
+        item = item.strip()
+        try:
+            values.append(float(item))
+            continue
+        except ValueError:
+            pass
+        if dimension is None:
+            raise GearInputError(option, text, "must be a comma-separated list of numbers")
+        values.append(parse_quantity(option, item, dimension))
+    return tuple(values)
+
+
+def paper_mean_stiffness() -> float:
+    return float(registry().Quantity(PAPER_MEAN_STIFFNESS).to("N/m").magnitude)
