@@ -1,0 +1,283 @@
+"""DTE dynamics: closed forms, quasi-static limit, 2-DOF reference, Floquet, gradients."""
+
+import math
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from scipy.integrate import quad, solve_ivp
+from scipy.interpolate import CubicSpline
+
+import gearjax
+from gearjax.dynamics import (
+    DTEModel,
+    Operating,
+    UnstableError,
+    march,
+    order_amplitudes,
+    periodic_response,
+    rpm,
+)
+from gearjax.dynamics.periodic import cycle_coefficients, make_grid, steady_state
+from gearjax.geometry import GearPair
+from gearjax.stiffness import PairCurve, PotentialEnergy, Scaled, StiffnessModel, evaluate
+
+LBF, IN = 4.4482216152605, 0.0254
+TORQUE = 2000 * LBF * IN
+
+
+class Harmonic(StiffnessModel):
+    """One slot, ``k(tau) = k0 (1 + a cos(2 pi tau))``: constant when a = 0, Mathieu otherwise."""
+
+    pair: GearPair
+    k0: jax.Array
+    a: jax.Array
+    slots: tuple[int, ...] = eqx.field(static=True)
+
+    def __init__(self, pair, k0, a):
+        self.pair, self.k0, self.a, self.slots = pair, jnp.asarray(k0), jnp.asarray(a), (0,)
+
+    def pair_stiffness(self, tau):
+        tau = jnp.asarray(tau)
+        return (self.k0 * (1 + self.a * jnp.cos(2 * jnp.pi * tau)))[..., None]
+
+    def jump_phases(self):
+        return (0.0,)
+
+
+@pytest.fixture(scope="module")
+def pair():
+    return gearjax.load_preset("nasa-art").pair
+
+
+@pytest.fixture(scope="module")
+def curve(pair):
+    """A realistic single-pair stiffness (potential energy), as a table both codes can read."""
+    u = np.linspace(0, float(pair.contact_ratio), 41)
+    k = np.asarray(PotentialEnergy(pair).curve(u))
+    return u, k
+
+
+def test_constant_stiffness_closed_form(pair):
+    k0 = 6e8
+    model = DTEModel(Harmonic(pair, jnp.asarray(k0), jnp.asarray(0.0)))
+    op = Operating(rpm(3000.0), TORQUE, 0.0, 0.05)
+    res = periodic_response(model, op, 64)
+    w = float(pair.transmitted_load(TORQUE))
+    np.testing.assert_allclose(res.dte, w / k0, rtol=1e-12)
+    # free decay from twice the static deflection: delta = W/k + A e^{-zeta wn t} cos(...)
+    marched = march(model, op, cycles=20, samples_per_cycle=32, initial_state=(2 * w / k0, 0.0))
+    wn = math.sqrt(k0 / float(pair.effective_mass))
+    zeta = 0.05
+    wd = wn * math.sqrt(1 - zeta**2)
+    t = np.asarray(marched.time)
+    x0 = w / k0
+    want = x0 + x0 * np.exp(-zeta * wn * t) * (np.cos(wd * t) + zeta * wn / wd * np.sin(wd * t))
+    np.testing.assert_allclose(marched.dte, want, rtol=0, atol=1e-8 * x0)
+
+
+def test_quasi_static_limit(pair, curve):
+    model = DTEModel(PairCurve(pair, *curve))
+    for mu in (0.0, 0.1):
+        op = Operating(rpm(2.4), TORQUE, mu, 0.05)
+        res = periodic_response(model, op, 256)
+        tau = np.asarray(res.phase)
+        k = np.asarray(evaluate(model.stiffness, tau))
+        u = tau[:, None] + np.array(model.stiffness.slots)
+        s = float(pair.s_A) + u * float(pair.base_pitch)
+        sigma = np.sign(float(pair.pitch_point_roll) - u)
+        beta = np.asarray(pair.beta(s))
+        qs = float(pair.transmitted_load(TORQUE)) / (k * (1 - mu * sigma * beta)).sum(-1)
+        jumps = np.array(model.jump_phases())
+        far = np.min(np.abs(((tau[:, None] - jumps) + 0.5) % 1 - 0.5), -1) > 0.01
+        ptp = np.ptp(res.dte)
+        # away from the jumps, within a part in 1e5 (the dynamic correction is ~ (f_m/f_n)^2)
+        assert np.max(np.abs(np.asarray(res.dte) - qs)[far]) < 1e-5 * ptp
+    # friction raises the DTE before the pitch point and lowers it after (paper, Fig. 6)
+
+
+def test_friction_raises_before_pitch_lowers_after(pair, curve):
+    model = DTEModel(PairCurve(pair, *curve))
+    d0 = periodic_response(model, Operating(rpm(2.4), TORQUE, 0.0, 0.05), 256)
+    d1 = periodic_response(model, Operating(rpm(2.4), TORQUE, 0.1, 0.05), 256)
+    tau = np.asarray(d0.phase)
+    tp = float(pair.pitch_point_phase)
+    diff = np.asarray(d1.dte) - np.asarray(d0.dte)
+    assert np.all(diff[(tau > float(pair.lpstc_phase) + 0.01) & (tau < tp - 0.01)] > 0)
+    assert np.all(diff[tau > tp + 0.01] < 0)
+    assert np.ptp(d1.dte) > np.ptp(d0.dte)
+
+
+def _two_dof_reference(pair, u_k, speed, torque, mu, zeta, cycles, samples):
+    """Independent 2-DOF pinion/gear integration (SciPy DOP853, piecewise between jumps)."""
+    u_knots, k_knots = u_k
+    spline = CubicSpline(u_knots, k_knots, bc_type="not-a-knot")
+    eps = u_knots[-1]
+    f = float
+    rb1, rb2 = f(pair.base_radii[0]), f(pair.base_radii[1])
+    j1, j2 = f(pair.pinion.inertia), f(pair.gear.inertia)
+    s_a, pb, t1t2 = f(pair.s_A), f(pair.base_pitch), f(pair.line_of_action_length)
+    u_p = f(pair.pitch_point_roll)
+    kbar = quad(spline, 0, eps, limit=200, epsabs=0, epsrel=1e-13)[0]
+    me = j1 * j2 / (j2 * rb1**2 + j1 * rb2**2)
+    c_ratio = 2 * zeta * math.sqrt(me / kbar)
+    tc = 2 * math.pi / (pair.pinion.teeth * speed)
+    t1 = torque
+    t2 = torque * rb2 / rb1
+
+    def rhs(t, y):
+        th1, w1, th2, w2 = y
+        tau = (t / tc) % 1.0
+        d, dd = rb1 * th1 - rb2 * th2, rb1 * w1 - rb2 * w2
+        m1, m2 = t1, -t2
+        for j in (0, 1, 2):
+            u = tau + j
+            if u > eps:
+                continue
+            k = float(spline(u))
+            n = k * d + c_ratio * k * dd
+            s = s_a + u * pb
+            sig = math.copysign(1.0, u_p - u)
+            m1 += -rb1 * n + mu * sig * n * s
+            m2 += rb2 * n - mu * sig * n * (t1t2 - s)
+        return [w1, m1 / j1, w2, m2 / j2]
+
+    jumps = sorted({0.0, eps % 1.0, u_p % 1.0, 1.0})
+    y = np.zeros(4)
+    # start from the static deflection at phase 0 (all of it on the pinion angle)
+    k0 = [float(spline(j)) for j in (0, 1, 2) if j <= eps]
+    y[0] = torque / rb1 / sum(k0) / rb1
+    out = []
+    for c in range(cycles):
+        for a, b in zip(jumps[:-1], jumps[1:], strict=True):
+            grid = np.arange(samples) / samples
+            ts = (c + grid[(grid >= a) & (grid < b)]) * tc
+            sol = solve_ivp(rhs, ((c + a) * tc, (c + b) * tc), y, method="DOP853", rtol=1e-12,
+                            atol=1e-16, t_eval=ts)
+            y = sol.y[:, -1] if sol.t.size and sol.t[-1] == (c + b) * tc else solve_ivp(
+                rhs, ((c + a) * tc, (c + b) * tc), y, method="DOP853", rtol=1e-12,
+                atol=1e-16).y[:, -1]
+            if c == cycles - 1:
+                out.append(rb1 * sol.y[0] - rb2 * sol.y[2])
+    return np.concatenate(out)
+
+
+@pytest.mark.parametrize("speed_rpm, mu", [(6000.0, 0.1), (12000.0, 0.05)])
+def test_single_dof_against_independent_two_dof(pair, curve, speed_rpm, mu):
+    model = DTEModel(PairCurve(pair, *curve))
+    op = Operating(rpm(speed_rpm), TORQUE, mu, 0.06)
+    res = periodic_response(model, op, 64)
+    ref = _two_dof_reference(pair, curve, float(op.speed), TORQUE, mu, 0.06, cycles=70,
+                             samples=64)
+    ptp = np.ptp(ref)
+    assert np.max(np.abs(np.asarray(res.dte) - ref)) < 1e-5 * ptp
+
+
+def test_periodic_equals_long_marching(pair, curve):
+    model = DTEModel(PairCurve(pair, *curve))
+    op = Operating(rpm(9000.0), TORQUE, 0.1, 0.05)
+    res = periodic_response(model, op, 64)
+    marched = march(model, op, cycles=80, samples_per_cycle=64)
+    last = np.asarray(marched.dte[-65:-1])
+    assert np.max(np.abs(last - np.asarray(res.dte))) < 1e-6 * np.ptp(res.dte)
+
+
+def test_linear_in_torque(pair, curve):
+    model = DTEModel(PairCurve(pair, *curve))
+    a = periodic_response(model, Operating(rpm(5000.0), TORQUE, 0.1, 0.05), 64)
+    b = periodic_response(model, Operating(rpm(5000.0), 2.5 * TORQUE, 0.1, 0.05), 64)
+    np.testing.assert_allclose(b.dte, 2.5 * np.asarray(a.dte), rtol=1e-12)
+
+
+def test_friction_on_elastic_only_variant_differs(pair, curve):
+    full = DTEModel(PairCurve(pair, *curve))
+    eq9 = DTEModel(PairCurve(pair, *curve), friction_on_elastic_only=True)
+    op = Operating(rpm(7000.0), TORQUE, 0.1, 0.08)
+    a, b = periodic_response(full, op, 64), periodic_response(eq9, op, 64)
+    assert np.max(np.abs(np.asarray(a.dte) - np.asarray(b.dte))) > 1e-4 * np.ptp(a.dte)
+    # with mu = 0 the two are the same equation
+    op0 = Operating(rpm(7000.0), TORQUE, 0.0, 0.08)
+    np.testing.assert_allclose(periodic_response(full, op0, 64).dte,
+                               periodic_response(eq9, op0, 64).dte, rtol=1e-12)
+
+
+def _mathieu(pair, delta, a, zeta=0.0):
+    """Model whose normalised equation is xi'' + 2 zeta r xi' + r^2 (1 + a cos 2 pi tau) xi.
+
+    In t' = 2 pi tau it is Mathieu's x'' + (d + e cos t') x = 0, d = (r / 2 pi)^2, e = a d;
+    ``delta`` chooses d by the speed.
+    """
+    model = DTEModel(Harmonic(pair, jnp.asarray(6e8), jnp.asarray(a)))
+    r = 2 * math.pi * math.sqrt(delta)
+    speed = float(model.natural_frequency()) * 2 * math.pi / (pair.pinion.teeth * r)
+    return model, Operating(speed, TORQUE, 0.0, zeta)
+
+
+def test_mathieu_principal_instability(pair):
+    a = 0.2  # e = a d; principal tongue d = 1/4 -+ e/2 (+ O(e^2))
+    model, op = _mathieu(pair, 0.25, a)
+    with pytest.raises(UnstableError):
+        periodic_response(model, op, 64)
+    res = periodic_response(model, op, 64, allow_unstable=True)
+    assert not bool(res.stable) and np.isnan(np.asarray(res.dte)).all()
+    for d in (0.20, 0.31):
+        model, op = _mathieu(pair, d, a)
+        res = periodic_response(model, op, 64)
+        assert bool(res.stable)
+        np.testing.assert_allclose(np.abs(res.multipliers), 1.0, atol=1e-9)  # undamped
+    # the boundary sits between 1/4 + e/2 - e^2/8... : bracket it
+    inside, outside = 0.25 * (1 + 0.8 * a / 2), 0.25 * (1 + 1.3 * a / 2)
+    assert not bool(periodic_response(*_mathieu(pair, inside, a), 64,
+                                      allow_unstable=True).stable)
+    assert bool(periodic_response(*_mathieu(pair, outside, a), 64).stable)
+    # enough damping stabilises the tongue's centre
+    assert bool(periodic_response(*_mathieu(pair, 0.25, a, zeta=0.1), 64).stable)
+
+
+def test_liouville_determinant(pair, curve):
+    model = DTEModel(PairCurve(pair, *curve))
+    res = periodic_response(model, Operating(rpm(4000.0), TORQUE, 0.1, 0.05), 64)
+    assert float(res.det_phi) == pytest.approx(float(res.det_expected), rel=1e-10)
+    # with constant coefficients the determinant is exactly exp(-2 zeta r)
+    model = DTEModel(Harmonic(pair, jnp.asarray(6e8), jnp.asarray(0.0)))
+    op = Operating(rpm(4000.0), TORQUE, 0.0, 0.05)
+    res = periodic_response(model, op, 64)
+    r = float(model.frequency_ratio(op.speed))
+    assert float(res.det_phi) == pytest.approx(math.exp(-2 * 0.05 * r), rel=1e-10)
+
+
+def test_gradients_against_finite_differences(pair, curve):
+    base = PairCurve(pair, *curve)
+    grid = make_grid(DTEModel(base), rpm(5000.0), 64)
+
+    def outputs(p):
+        mu, zeta, torque, speed, scale = p
+        model = DTEModel(Scaled(base, scale))
+        coef = cycle_coefficients(model, grid)
+        ss = steady_state(model, Operating(speed, torque, mu, zeta), coef)
+        dte = ss.xi * model.static_deflection(torque)
+        amps = order_amplitudes(dte, 3)
+        return jnp.stack([jnp.sqrt(jnp.mean((dte - dte.mean()) ** 2)), dte.mean(), amps[1]])
+
+    p0 = jnp.array([0.1, 0.05, TORQUE, float(rpm(5000.0)), 1.0])
+    jac = jax.jit(jax.jacfwd(outputs))(p0)
+    jac_rev = jax.jit(jax.jacrev(outputs))(p0)
+    np.testing.assert_allclose(jac, jac_rev, rtol=1e-8, atol=0)
+    f = jax.jit(outputs)
+    for i in range(5):
+        h = 1e-6 * float(p0[i])
+        e = jnp.zeros(5).at[i].set(h)
+        fd = (f(p0 + e) - f(p0 - e)) / (2 * h)
+        np.testing.assert_allclose(jac[:, i], fd, rtol=2e-5, atol=1e-12 * float(jnp.abs(fd).max()))
+
+
+def test_bad_operating_values(pair, curve):
+    model = DTEModel(PairCurve(pair, *curve))
+    with pytest.raises(gearjax.GearInputError, match="mu"):
+        periodic_response(model, Operating(rpm(1000.0), TORQUE, -0.1, 0.05))
+    with pytest.raises(gearjax.GearInputError, match="speed"):
+        periodic_response(model, Operating(0.0, TORQUE, 0.1, 0.05))
+    with pytest.raises(gearjax.GearInputError, match="damping_ratio"):
+        periodic_response(model, Operating(rpm(1000.0), TORQUE, 0.1, float("nan")))

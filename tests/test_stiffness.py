@@ -1,0 +1,320 @@
+"""Mesh stiffness: compliance terms against independent integrals, LTCA, tables, ISO 6336."""
+
+import math
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from scipy.integrate import quad
+
+import gearjax
+from gearjax.errors import GearInputError
+from gearjax.stiffness import (
+    EqualSharing,
+    LoadedContact,
+    PairCurve,
+    PotentialEnergy,
+    compliance_terms,
+    evaluate,
+    iso6336_stiffness,
+    load_pair_curve,
+    load_static_analysis,
+    mean_stiffness,
+    scale_to_mean,
+)
+from gearjax.stiffness.energy import beam_compliances, fillet_compliance, tooth_shapes
+from gearjax.stiffness.ltca import TipRelief, corner_gap, solve_contact
+
+LBF_PER_IN = 4.4482216152605 / 0.0254
+
+
+@pytest.fixture(scope="module")
+def pf():
+    return gearjax.load_preset("nasa-art")
+
+
+@pytest.fixture(scope="module")
+def pair(pf):
+    return pf.pair
+
+
+@pytest.fixture(scope="module")
+def ltca(pf):
+    return LoadedContact(pf.pair, PotentialEnergy(pf.pair), pf.input_torque)
+
+
+def _tian_integrals(rb, a2, rf, b, e, nu, a_c):
+    """Bending, shear, axial compliances by scipy quad in the involute angle (Tian 2004 form).
+
+    Written from PHYSICS.md's h(alpha), y(alpha) independently of gearjax's quadrature; the
+    straight part below the base circle is integrated in y.
+    """
+    g = e / (2 * (1 + nu))
+    h = lambda a: rb * (math.sin(a) + (a2 - a) * math.cos(a))  # noqa: E731
+    y = lambda a: rb * (math.cos(a) - (a2 - a) * math.sin(a))  # noqa: E731
+    xc, yc = h(a_c), y(a_c)
+    arm = lambda yy: xc * math.sin(a_c) + (yc - yy) * math.cos(a_c)  # noqa: E731
+    dy = lambda a: rb * (a2 - a) * math.cos(a)  # noqa: E731
+    a_low = a2 - math.sqrt(max(rf / rb, 1.0) ** 2 - 1)
+    kb = quad(lambda a: arm(y(a)) ** 2 / (e * (2 * h(a)) ** 3 * b / 12) * dy(a), a_c, a_low,
+              epsabs=0, epsrel=1e-12)[0]
+    ks = quad(lambda a: 1.2 * math.cos(a_c) ** 2 / (g * 2 * h(a) * b) * dy(a), a_c, a_low,
+              epsabs=0, epsrel=1e-12)[0]
+    ka = quad(lambda a: math.sin(a_c) ** 2 / (e * 2 * h(a) * b) * dy(a), a_c, a_low,
+              epsabs=0, epsrel=1e-12)[0]
+    if rf < rb:  # constant section between the root circle and the base circle
+        hb = rb * math.sin(a2)
+        y0, y1 = math.sqrt(rf**2 - hb**2), rb * math.cos(a2)
+        kb += quad(lambda yy: arm(yy) ** 2 / (e * (2 * hb) ** 3 * b / 12), y0, y1)[0]
+        ks += 1.2 * math.cos(a_c) ** 2 / (g * 2 * hb * b) * (y1 - y0)
+        ka += math.sin(a_c) ** 2 / (e * 2 * hb * b) * (y1 - y0)
+    return kb, ks, ka
+
+
+@pytest.mark.parametrize("which", [0, 1])  # pinion: root below base circle; gear: above
+@pytest.mark.parametrize("where", [0.02, 0.5, 0.98])
+def test_beam_terms_against_independent_integration(pair, which, where):
+    tooth = tooth_shapes(pair)[which]
+    rb, a2 = float(tooth.base_radius), float(tooth.half_angle_base)
+    rf = float(tooth.root_radius)
+    assert (rf < rb) == (which == 0)  # NASA-ART: z = 31 has its root circle above the base
+    s = float(pair.s_A) + where * (float(pair.s_D) - float(pair.s_A))
+    lam = s if which == 0 else float(pair.line_of_action_length) - s
+    got = beam_compliances(tooth, jnp.asarray(lam), pair.youngs_modulus, pair.poisson_ratio)
+    want = _tian_integrals(rb, a2, rf, float(tooth.face_width), float(pair.youngs_modulus),
+                           float(pair.poisson_ratio), a2 - lam / rb)
+    for g, w in zip(got, want, strict=True):
+        assert float(g) == pytest.approx(w, rel=1e-8)
+
+
+def test_uniform_cantilever_closed_form():
+    """A rectangular tooth (alpha_2 -> large base radius limit is awkward), so check the beam
+    integrand on a flat cantilever instead: tip load perpendicular to the axis."""
+    from gearjax.stiffness.energy import ToothShape
+
+    # base circle tiny compared to the tooth: the part below the base circle dominates and is
+    # a constant section of half thickness h_b = r_b sin(alpha_2); load at the base circle.
+    rb, a2 = 0.01, 0.3
+    tooth = ToothShape(base_radius=jnp.asarray(rb), root_radius=jnp.asarray(0.004),
+                       rim_radius=jnp.asarray(0.001), half_angle_base=jnp.asarray(a2),
+                       face_width=jnp.asarray(0.02))
+    e, nu, b = 2e11, 0.3, 0.02
+    bend, shear, axial = beam_compliances(tooth, jnp.asarray(0.0), e, nu)  # contact at a2
+    hb = rb * math.sin(a2)
+    length = rb * math.cos(a2) - math.sqrt(0.004**2 - hb**2)
+    inertia = (2 * hb) ** 3 * b / 12
+    # load at alpha_c = a2: arm = x_c sin(a2) + (y_c - y) cos(a2), x_c = h_b, y_c = top
+    m0 = hb * math.sin(a2)
+    want_b = (math.cos(a2) ** 2 * length**3 / 3 + 2 * m0 * math.cos(a2) * length**2 / 2
+              + m0**2 * length) / (e * inertia)
+    assert float(bend) == pytest.approx(want_b, rel=1e-10)
+    g = e / (2 * (1 + nu))
+    assert float(shear) == pytest.approx(1.2 * math.cos(a2) ** 2 * length / (g * 2 * hb * b),
+                                         rel=1e-10)
+    assert float(axial) == pytest.approx(math.sin(a2) ** 2 * length / (e * 2 * hb * b), rel=1e-10)
+
+
+def test_hertz_and_fillet_closed_forms(pair):
+    terms = compliance_terms(pair, pair.s_P)
+    e, nu, b = float(pair.youngs_modulus), 0.3, 1.25 * 0.0254
+    assert float(terms["hertz"]) == pytest.approx(4 * (1 - nu**2) / (math.pi * e * b), rel=1e-12)
+    # Sainsot et al. (2004): evaluate the published polynomial by hand for the pinion at P
+    tooth = tooth_shapes(pair)[0]
+    rb, a2, rf = float(tooth.base_radius), float(tooth.half_angle_base), float(tooth.root_radius)
+    a_c = a2 - float(pair.s_P) / rb
+    xc = rb * (math.sin(a_c) + (a2 - a_c) * math.cos(a_c))
+    yc = rb * (math.cos(a_c) - (a2 - a_c) * math.sin(a_c))
+    theta = math.asin(rb * math.sin(a2) / rf)
+    uf = yc + xc * math.tan(a_c) - rf * math.cos(theta)
+    sf = 2 * rf * theta
+    hf = rf / (2.25 * 0.0254 / 2)
+    coef = {"L": (-5.574e-5, -1.9986e-3, -2.3015e-4, 4.7702e-3, 0.0271, 6.8045),
+            "M": (60.111e-5, 28.100e-3, -83.431e-4, -9.9256e-3, 0.1624, 0.9086),
+            "P": (-50.952e-5, 185.50e-3, 0.0538e-4, 53.300e-3, 0.2895, 0.9236),
+            "Q": (-6.2042e-5, 9.0889e-3, -4.0964e-4, 7.8297e-3, -0.1472, 0.6904)}
+    x = {k: A / theta**2 + B * hf**2 + C * hf / theta + D / theta + E * hf + F
+         for k, (A, B, C, D, E, F) in coef.items()}
+    want = math.cos(a_c) ** 2 / (e * b) * (x["L"] * (uf / sf) ** 2 + x["M"] * uf / sf
+                                           + x["P"] * (1 + x["Q"] * math.tan(a_c) ** 2))
+    got = fillet_compliance(tooth, pair.s_P, pair.youngs_modulus)
+    assert float(got) == pytest.approx(want, rel=1e-12)
+    assert float(terms["pinion_fillet"]) == pytest.approx(want, rel=1e-12)
+
+
+def test_analytical_mean_between_references(pair):
+    # issue 3: between 0.8 x ISO 6336 c_gamma_alpha b and 1.2 x the paper's FE 4.56e6 lbf/in
+    mean = float(mean_stiffness(PotentialEnergy(pair)))
+    iso = iso6336_stiffness(pair)["c_gamma_alpha_n_per_m"]
+    assert 0.8 * iso < mean < 1.2 * 4.56e6 * LBF_PER_IN
+    assert iso == pytest.approx(5.85e8, rel=0.01)  # the issue's reference value
+
+
+def test_iso_worked_value():
+    # z1 = z2 = 40, x = 0, alpha = 20 deg, h_fP = 1.25 m: q' = C1 + (C2 + C3)/40, C_B = 0.975
+    data = {"mesh": {"module": "4 mm", "pressure_angle": "20 deg"},
+            "pinion": {"teeth": 40, "outside_diameter": "168 mm", "root_diameter": "150 mm",
+                       "face_width": "30 mm", "rim_diameter": "100 mm", "inertia": 0.01},
+            "material": {"youngs_modulus": "206 GPa", "poisson_ratio": 0.3}}
+    data["gear"] = data["pinion"]
+    pair = gearjax.gearfile.parse_pair(data).pair
+    iso = iso6336_stiffness(pair)
+    q = 0.04723 + (0.15551 + 0.25791) / 40
+    assert iso["q_prime_mm_um_per_n"] == pytest.approx(q, rel=1e-12)
+    assert iso["c_b"] == pytest.approx(0.975, rel=1e-12)
+    c_single = 0.8 * 0.975 / q
+    assert iso["c_single_n_per_mm_um"] == pytest.approx(c_single, rel=1e-12)
+    eps = float(pair.contact_ratio)
+    assert iso["c_gamma_alpha_n_per_m"] == pytest.approx(
+        c_single * (0.75 * eps + 0.25) * 30 * 1e6, rel=1e-12)
+
+
+def test_equal_sharing_square_wave(pair):
+    k = EqualSharing(pair, 8e8)
+    tau = jnp.linspace(0, 1, 1000, endpoint=False)
+    total = np.asarray(k.total_stiffness(tau))
+    eps = float(pair.contact_ratio)
+    np.testing.assert_allclose(np.unique(total.round(-3)), [8e8 / eps, 2 * 8e8 / eps], rtol=1e-6)
+    assert float(mean_stiffness(k)) == pytest.approx(8e8, rel=1e-12)
+
+
+def test_scale_to_mean(pair):
+    scaled = scale_to_mean(PotentialEnergy(pair), 4.56e6 * LBF_PER_IN)
+    assert float(mean_stiffness(scaled)) == pytest.approx(4.56e6 * LBF_PER_IN, rel=1e-12)
+
+
+def test_solve_contact_parallel_springs_and_brute_force():
+    rng = np.random.default_rng(0)
+    k = jnp.asarray(rng.uniform(1e8, 5e8, (50, 3)))
+    assert np.allclose(solve_contact(k, jnp.zeros((50, 3)), 5000.0), 5000.0 / k.sum(-1))
+    gaps = jnp.asarray(rng.uniform(0, 2e-5, (50, 3)))
+    delta = np.asarray(solve_contact(k, gaps, 5000.0))
+    residual = (np.asarray(k) * np.maximum(delta[:, None] - np.asarray(gaps), 0)).sum(-1) - 5000
+    assert np.abs(residual).max() < 1e-8
+
+
+def test_ltca_loads_sum_and_continuity(pair, pf, ltca):
+    tau = jnp.arange(2048) / 2048
+    ste, loads = eqx.filter_jit(LoadedContact.solve)(ltca, tau)
+    w = float(pair.transmitted_load(pf.input_torque))
+    np.testing.assert_allclose(np.asarray(loads).sum(-1), w, rtol=1e-12)
+    total = np.asarray(evaluate(ltca, tau)).sum(-1)
+    jumps = np.abs(np.diff(np.append(total, total[0])))
+    assert jumps.max() < 0.02 * total.mean()  # issue 3: no jump above 2 % of the mean
+    # the entering pair (slot -1 near the end of the cycle, then slot 0) grows from zero load
+    entering = np.concatenate([np.asarray(loads)[:, 0], np.asarray(loads)[:, 1]])
+    start = np.argmax(entering > 0)
+    assert start > 0 and entering[start] < 0.02 * w
+    assert np.all(np.diff(entering[start:start + 100]) > 0)
+    # k_j = N_j / eps_l, exactly the paper's definition
+    np.testing.assert_allclose(np.asarray(evaluate(ltca, tau)),
+                               np.asarray(loads) / np.asarray(ste)[:, None], rtol=1e-12)
+
+
+def test_corner_gap_is_distance_to_flank(pair):
+    """The corner gap against a brute-force minimum distance to the rigid pinion involute."""
+    rb1, rb2 = (float(r) for r in pair.base_radii)
+    ra2 = float(pair.tip_radii[1])
+    a, phi = float(pair.center_distance), float(pair.operating_pressure_angle)
+    s_a = float(pair.s_A)
+    for delta in (1e-4, 5e-4, 1e-3):
+        gap = float(corner_gap(delta, rb1, rb2, ra2, a, phi, s_a))
+        # corner position: rotate A about the gear centre by delta / rb2 (counterclockwise)
+        n = np.array([math.sin(phi), math.cos(phi)])
+        d = np.array([-math.cos(phi), math.sin(phi)])
+        pa = rb1 * n + s_a * d
+        c = np.array([0.0, a])
+        ang = delta / rb2
+        rot = np.array([[math.cos(ang), -math.sin(ang)], [math.sin(ang), math.cos(ang)]])
+        q = c + rot @ (pa - c)
+        # pinion flank: the involute crossing the LOA at s_a - delta; sample it densely
+        lam = np.linspace(0.0, 0.03, 400001)
+        tangent_angle = math.atan2(n[1], n[0]) - (lam - (s_a - delta)) / rb1
+        pts = (rb1 * np.stack([np.cos(tangent_angle), np.sin(tangent_angle)])
+               + lam * np.stack([-np.sin(tangent_angle), np.cos(tangent_angle)]))
+        dist = np.min(np.hypot(pts[0] - q[0], pts[1] - q[1]))
+        assert gap > 0
+        assert gap == pytest.approx(dist, rel=2e-3)  # normal distance vs nearest distance
+
+
+def test_tip_relief_lowers_load_near_the_tip(pf):
+    pair = pf.pair
+    base = PotentialEnergy(pair)
+    relief = (TipRelief(jnp.asarray(10e-6), jnp.asarray(pair.tip_radii[0] - 0.5e-3), 2),
+              TipRelief(jnp.asarray(10e-6), jnp.asarray(pair.tip_radii[1] - 0.5e-3), 2))
+    plain = LoadedContact(pair, base, pf.input_torque)
+    relieved = LoadedContact(pair, base, pf.input_torque, relief=relief)
+    tau = jnp.asarray([0.02, 0.4])  # near A (gear tip) and near D (pinion tip, pair 1)
+    assert float(plain.pair_loads(tau)[0, 1]) > float(relieved.pair_loads(tau)[0, 1])
+    assert float(plain.pair_loads(tau)[1, 2]) > float(relieved.pair_loads(tau)[1, 2])
+
+
+def test_pair_curve_table_round_trip(tmp_path, pair):
+    pe = PotentialEnergy(pair)
+    u = np.linspace(0, float(pair.contact_ratio), 60)
+    path = tmp_path / "k.csv"
+    np.savetxt(path, np.column_stack([u, pe.curve(u)]), delimiter=",",
+               header="cycle,stiffness_n_per_m", comments="")
+    table = load_pair_curve(pair, path)
+    tau = jnp.linspace(0, 1, 333, endpoint=False)
+    np.testing.assert_allclose(evaluate(table, tau), evaluate(pe, tau), rtol=1e-6)
+
+
+def test_static_analysis_table_round_trip(tmp_path, ltca):
+    tau = np.arange(400) / 400
+    ste, loads = (np.asarray(x) for x in ltca.solve(jnp.asarray(tau)))
+    # write it as an FE code would: pair 0 enters at phase 0 (slot -1 is the next pair 0)
+    cols = {"phase": tau, "ste_m": ste, "pair0_load_n": loads[:, 1], "pair1_load_n": loads[:, 2]}
+    path = tmp_path / "fe.csv"
+    np.savetxt(path, np.column_stack(list(cols.values())), delimiter=",",
+               header=",".join(cols), comments="")
+    table = load_static_analysis(ltca.pair, path)
+    want = np.asarray(evaluate(ltca, jnp.asarray(tau)))[:, 1:].sum(-1)
+    got = np.asarray(evaluate(table, jnp.asarray(tau))).sum(-1)
+    inside = (tau > 0.01) & (tau < 0.9)  # away from the early-contact part this table omits
+    np.testing.assert_allclose(got[inside], want[inside], rtol=2e-3)
+
+
+@pytest.mark.parametrize("content, words", [
+    ("cycle,stiffness_n_per_m\n0,1e8\n0.5,nan\n1,1e8\n1.5,1e8\n", "not a finite number"),
+    ("cycle,stiffness_n_per_m\n0,1e8\n0.5,-1e8\n1,1e8\n1.5,1e8\n", "negative"),
+    ("cycle,stiffness_n_per_m\n0,1e8\n0.5,1e8\n0.5,1e8\n1.5,1e8\n", "does not increase"),
+    ("cycle,k\n0,1e8\n0.5,1e8\n1,1e8\n1.5,1e8\n", "expected columns"),
+    ("cycle,stiffness_n_per_m\n0,1e8\n0.5,1e8\n1,1e8\n1.2,1e8\n", "cover the engagement"),
+    ("cycle,stiffness_n_per_m\n0,1e8\n0.5,abc\n1,1e8\n1.5,1e8\n", "not a number"),
+    ("cycle,stiffness_n_per_m\n0,1e8\n", "at least 4 rows"),
+])
+def test_bad_pair_tables(tmp_path, pair, content, words):
+    path = tmp_path / "bad.csv"
+    path.write_text(content)
+    with pytest.raises(GearInputError, match=words):
+        load_pair_curve(pair, path)
+
+
+def test_bad_static_table(tmp_path, pair):
+    path = tmp_path / "bad.csv"
+    path.write_text("phase,ste_m,pair0_load_n\n0,1e-5,10\n0.25,0,10\n0.5,1e-5,10\n0.75,1e-5,1\n")
+    with pytest.raises(GearInputError, match="ste_m"):
+        load_static_analysis(pair, path)
+    path.write_text("phase,ste_m,pair0_load_n\n0,1e-5,10\n0.1,1e-5,10\n0.2,1e-5,10\n0.3,1e-5,1\n")
+    with pytest.raises(GearInputError, match="one mesh cycle"):
+        load_static_analysis(pair, path)
+
+
+def test_stiffness_is_differentiable(pair):
+    def mean_k(face):
+        p = eqx.tree_at(lambda q: (q.pinion.face_width, q.gear.face_width), pair, (face, face))
+        return mean_stiffness(PotentialEnergy(p))
+
+    b = pair.pinion.face_width
+    g = jax.grad(mean_k)(b)
+    h = 1e-7
+    fd = (mean_k(b + h) - mean_k(b - h)) / (2 * h)
+    assert float(g) == pytest.approx(float(fd), rel=1e-5)
+    assert float(g) > 0
+
+
+def test_pair_curve_slots(pair):
+    curve = PairCurve(pair, [0, 0.5, 1.0, float(pair.contact_ratio)], [1e8, 2e8, 2e8, 1e8])
+    assert curve.slots == (0, 1)
