@@ -1,0 +1,108 @@
+"""CLI: stiffness, simulate and sweep commands, their files and their error paths."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from gearjax.cli import main
+
+
+def _cli(*args):
+    return subprocess.run([sys.executable, "-m", "gearjax.cli", *args], capture_output=True,
+                          text=True, timeout=600)
+
+
+def test_stiffness_cli(tmp_path, capsys):
+    out, plot = tmp_path / "k.csv", tmp_path / "k.png"
+    assert main(["stiffness", "--preset", "nasa-art", "--model", "ltca", "--samples-per-cycle",
+                 "2048", "--out", str(out), "--plot", str(plot), "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    for key in ("mean_stiffness_n_per_m", "min_stiffness_n_per_m", "max_stiffness_n_per_m",
+                "iso6336_c_gamma_n_per_m"):
+        assert key in summary
+    assert summary["max_neighbour_jump_over_mean"] < 0.02
+    data = np.genfromtxt(out, delimiter=",", names=True)
+    assert {"phase", "total_stiffness_n_per_m", "pair0_stiffness_n_per_m", "ste_m",
+            "pair0_load_n"} <= set(data.dtype.names)
+    assert data["phase"].min() == 0 and data["phase"].max() < 1
+    assert plot.stat().st_size > 10_000
+
+
+def test_stiffness_cli_scaled_ideal(capsys):
+    assert main(["stiffness", "--preset", "nasa-art", "--model", "ideal", "--mean-stiffness",
+                 "4.56e6 lbf/in", "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["mean_stiffness_n_per_m"] == pytest.approx(7.9858e8, rel=1e-4)
+
+
+def test_simulate_cli(tmp_path, capsys):
+    out = tmp_path / "d.csv"
+    assert main(["simulate", "--preset", "nasa-art", "--speed-rpm", "4000", "--torque",
+                 "2000 lbf*in", "--mu", "0.1", "--damping-ratio", "0.05", "--mean-stiffness",
+                 "4.56e6 lbf/in", "--out", str(out), "--json", "--samples-per-cycle", "128"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    for key in ("dte_ptp_m", "dte_mean_m", "order_amplitude_m", "floquet_multipliers_abs"):
+        assert key in summary
+    assert len(summary["order_amplitude_m"]) == 10
+    assert max(summary["floquet_multipliers_abs"]) < 1
+    data = np.genfromtxt(out, delimiter=",", names=True)
+    assert data.size == 128 and data["phase"][0] == 0
+    assert np.ptp(data["dte_m"]) == pytest.approx(summary["dte_ptp_m"], rel=1e-9)
+
+
+def test_simulate_march_cli(tmp_path, capsys):
+    out = tmp_path / "m.csv"
+    assert main(["simulate", "--preset", "nasa-art", "--speed-rpm", "8000", "--mu", "0.1",
+                 "--damping-ratio", "0.05", "--stiffness", "analytical", "--method", "march",
+                 "--cycles", "30", "--samples-per-cycle", "64", "--out", str(out),
+                 "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    data = np.genfromtxt(out, delimiter=",", names=True)
+    assert data.size == 30 * 64 + 1
+    assert data["time_s"][-1] == pytest.approx(30 * 60 / (8000 * 25), rel=1e-12)
+    assert summary["method"] == "march"
+
+
+def test_sweep_cli_small(tmp_path):
+    out = tmp_path / "run"
+    assert main(["sweep", "--speed-rpm", "2000:6000:500", "--mu", "0,0.1", "--out", str(out),
+                 "--quiet"]) == 0
+    ds = xr.open_dataset(out / "sweep.nc", engine="h5netcdf")
+    assert ds.sizes["speed_rpm"] == 9 and list(ds.mu.values) == [0.0, 0.1]
+    assert (out / "order_rpm_mu0.1.png").exists() and (out / "difference_order.png").exists()
+    assert (out / "ptp_vs_torque.png").exists()
+
+
+@pytest.mark.parametrize("args, key", [
+    (["simulate", "--preset", "nasa-art", "--speed-rpm", "-5", "--out", "x.csv"], "--speed-rpm"),
+    (["simulate", "--preset", "nasa-art", "--speed-rpm", "100", "--mu", "abc", "--out",
+      "x.csv"], "--mu"),
+    (["simulate", "--preset", "nasa-art", "--speed-rpm", "100", "--torque", "3 m", "--out",
+      "x.csv"], "--torque"),
+    (["stiffness", "--preset", "nasa-art", "--model", "table"], "--table"),
+    (["stiffness", "--preset", "nasa-art", "--mean-stiffness", "-1 N/m"], "--mean-stiffness"),
+    (["sweep", "--speed-rpm", "5000:1000:10"], "--speed-rpm"),
+    (["sweep", "--mu", "0,x"], "--mu"),
+    (["stiffness", "--preset", "nasa-art", "--model", "magic"], "--model"),
+])
+def test_cli_errors_one_line(args, key, tmp_path):
+    result = subprocess.run([sys.executable, "-m", "gearjax.cli", *args], capture_output=True,
+                            text=True, timeout=600, cwd=tmp_path)
+    assert result.returncode == 2, result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and key in lines[0], result.stderr
+    assert "Traceback" not in result.stderr
+
+
+def test_unstable_cli_reports_and_fails(tmp_path):
+    # equal load sharing, no damping, mesh frequency = twice the natural frequency
+    result = _cli("simulate", "--preset", "nasa-art", "--speed-rpm", "32236", "--stiffness",
+                  "ideal", "--mean-stiffness", "4.56e6 lbf/in", "--damping-ratio", "0",
+                  "--out", str(tmp_path / "u.csv"))
+    assert result.returncode == 3
+    assert "unstable" in result.stderr and "Traceback" not in result.stderr
+    assert not (tmp_path / "u.csv").exists()

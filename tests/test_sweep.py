@@ -1,0 +1,129 @@
+"""Sweeps: dataset layout, netCDF, multi-device sharding, and the paper's observations."""
+
+import os
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+import xarray as xr
+
+import gearjax
+from gearjax.dynamics import DTEModel
+from gearjax.stiffness.factory import build_stiffness
+from gearjax.study import paper_mean_stiffness
+from gearjax.sweep import save, sweep
+
+LBF, IN = 4.4482216152605, 0.0254
+TORQUE = 2000 * LBF * IN
+
+
+@pytest.fixture(scope="module")
+def model():
+    pf = gearjax.load_preset("nasa-art")
+    return DTEModel(build_stiffness(pf, "ltca", mean=paper_mean_stiffness()))
+
+
+@pytest.fixture(scope="module")
+def paper_sweep(model):
+    speeds = np.arange(1000, 15001, 50.0)
+    return sweep(model, speeds, [0.0, 0.1], [0.05], [TORQUE], progress=False)
+
+
+def test_dataset_layout(paper_sweep, tmp_path):
+    ds = paper_sweep
+    assert ds["dte_m"].dims == ("mu", "speed_rpm", "phase")
+    assert ds["order_amplitude_m"].dims == ("mu", "speed_rpm", "order")
+    assert ds["dte_ptp_m"].dims == ("mu", "speed_rpm")
+    for var in ("dte_m", "order_amplitude_m", "dte_ptp_m"):
+        assert ds[var].attrs["units"] == "m"
+    assert ds.speed_rpm.attrs["units"] == "rpm"
+    assert "floquet_multiplier_abs" in ds and "stable" in ds and "contact_loss" in ds
+    assert ds.attrs["gearjax_version"] == gearjax.__version__
+    assert ds.attrs["stiffness_model"].startswith("Scaled")
+    path = tmp_path / "s.nc"
+    save(ds, path)
+    back = xr.open_dataset(path, engine="h5netcdf")
+    np.testing.assert_array_equal(back["dte_m"].values, ds["dte_m"].values)
+    assert back.attrs["mean_stiffness_n_per_m"] == pytest.approx(paper_mean_stiffness())
+
+
+def test_order_two_resonance_near_paper_mode(paper_sweep):
+    # the paper: mode at 6716 Hz, so mesh harmonic n crosses it near 16118 / n rpm
+    amp = paper_sweep["order_amplitude_m"].sel(mu=0.1)
+    for n in (2, 3):
+        peak = float(amp.speed_rpm[int(amp.sel(order=n).argmax("speed_rpm"))])
+        assert peak == pytest.approx(16118 / n, rel=0.03)
+
+
+def test_friction_raises_second_harmonic(paper_sweep):
+    a = paper_sweep["order_amplitude_m"].sel(order=2)
+    low = a.speed_rpm < 6000  # below the order-2 resonance (paper, Figs. 12-13)
+    ratio = (a.sel(mu=0.1) / a.sel(mu=0.0)).where(low, drop=True)
+    assert float(np.median(ratio)) > 1.2
+
+
+def test_ptp_grows_with_torque_and_friction():
+    pf = gearjax.load_preset("nasa-art")
+
+    def build(t):
+        return DTEModel(build_stiffness(pf, "ltca", torque=t, mean=paper_mean_stiffness()))
+
+    torques = TORQUE * np.array([0.5, 1.0, 1.5])
+    ds = sweep(build, [2000.0], [0.0, 0.1], [0.05], torques, progress=False)
+    ptp = ds["dte_ptp_m"].squeeze("speed_rpm")
+    assert ptp.dims == ("torque_n_m", "mu")
+    assert np.all(np.diff(ptp.sel(mu=0.0)) > 0) and np.all(np.diff(ptp.sel(mu=0.1)) > 0)
+    assert np.all(ptp.sel(mu=0.1) > ptp.sel(mu=0.0))
+
+
+def test_unstable_points_are_flagged():
+    # a strongly varying stiffness with no damping: parametric resonance near f_m = 2 f_n
+    pf = gearjax.load_preset("nasa-art")
+    k = build_stiffness(pf, "ideal", mean=paper_mean_stiffness())
+    model = DTEModel(k)
+    fn = float(model.natural_frequency()) / (2 * np.pi)
+    rpm_2fn = 2 * fn / 25 * 60
+    ds = sweep(model, [rpm_2fn * 0.5, rpm_2fn], [0.0], [0.0], [TORQUE], progress=False)
+    stable = ds["stable"].sel(mu=0.0).values
+    assert stable.tolist() == [1, 0]
+    assert np.isnan(ds["dte_m"].sel(mu=0.0).values[1]).all()
+    assert np.isnan(ds["dte_ptp_m"].sel(mu=0.0).values[1])
+
+
+def test_chunking_does_not_change_results(model):
+    speeds = np.linspace(2000, 9000, 37)
+    a = sweep(model, speeds, [0.0, 0.1], [0.05], [TORQUE], progress=False)
+    b = sweep(model, speeds, [0.0, 0.1], [0.05], [TORQUE], progress=False, chunk_size=10)
+    np.testing.assert_allclose(a["dte_m"], b["dte_m"], rtol=1e-13)
+
+
+_MULTI = textwrap.dedent("""
+    import sys, numpy as np, jax
+    import gearjax
+    from gearjax.dynamics import DTEModel
+    from gearjax.stiffness.factory import build_stiffness
+    from gearjax.sweep import sweep
+    assert len(jax.devices()) == int(sys.argv[2]), jax.devices()
+    pf = gearjax.load_preset("nasa-art")
+    model = DTEModel(build_stiffness(pf, "ltca"))
+    ds = sweep(model, np.linspace(1500, 12000, 23), [0.0, 0.1], [0.05], [226.0],
+               progress=False, chunk_size=16)
+    np.savez(sys.argv[1], dte=ds["dte_m"].values, amp=ds["order_amplitude_m"].values,
+             devices=ds.attrs["devices"])
+""")
+
+
+def test_four_host_devices_match_one(tmp_path):
+    results = {}
+    for n in (1, 4):
+        env = dict(os.environ, JAX_PLATFORMS="cpu",
+                   XLA_FLAGS=f"--xla_force_host_platform_device_count={n}")
+        out = tmp_path / f"r{n}.npz"
+        subprocess.run([sys.executable, "-c", _MULTI, str(out), str(n)], env=env, check=True,
+                       timeout=600)
+        results[n] = np.load(out)
+    assert int(results[4]["devices"]) == 4
+    np.testing.assert_allclose(results[4]["dte"], results[1]["dte"], rtol=1e-12, atol=0)
+    np.testing.assert_allclose(results[4]["amp"], results[1]["amp"], rtol=1e-10, atol=1e-20)
