@@ -16,8 +16,14 @@ import numpy as np
 import gearjax
 from gearjax import plotting
 from gearjax.stiffness import (
-    EqualSharing, LoadedContact, PotentialEnergy, compliance_terms, evaluate,
-    iso6336_stiffness, mean_stiffness, scale_to_mean,
+    EqualSharing,
+    LoadedContact,
+    PotentialEnergy,
+    compliance_terms,
+    evaluate,
+    iso6336_stiffness,
+    mean_stiffness,
+    scale_to_mean,
 )
 from gearjax.study import paper_mean_stiffness
 

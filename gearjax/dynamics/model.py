@@ -73,9 +73,11 @@ class DTEModel(eqx.Module):
     profile_error: Callable | None = eqx.field(static=True)
 
     def __init__(self, stiffness: StiffnessModel, friction_on_elastic_only: bool = False,
-                 profile_error: Callable | None = None):
+                 profile_error: Callable | None = None, mean: ArrayLike | None = None):
+        """``mean``: the stiffness's mean ``k_bar`` (N/m) if already known (it is computed
+        otherwise, which needs the model's jump phases to be concrete)."""
         self.stiffness = stiffness
-        self.mean_stiffness = mean_stiffness(stiffness)  # k_bar (N/m), mean over a cycle
+        self.mean_stiffness = mean_stiffness(stiffness) if mean is None else jnp.asarray(mean)
         self.friction_on_elastic_only = bool(friction_on_elastic_only)
         self.profile_error = profile_error
 

@@ -1,0 +1,353 @@
+"""Identification: fit friction, damping and a stiffness scale to measured DTE traces.
+
+Each trace (a steady-state DTE record at a known speed and torque) is modelled as the periodic
+steady state of :mod:`gearjax.dynamics`, sampled at the trace's times with an unknown mesh-phase
+offset ``phi_k`` and an unknown constant offset ``d_k`` (a measurement's zero is arbitrary):
+
+    model_k(t) = delta_ss((t / t_c + phi_k) mod 1; mu, zeta, s) + d_k.
+
+The parameters are kept physical by reparametrisation (``mu = exp(a)``, ``zeta = exp(b)``,
+stiffness scale ``s = exp(c)``) and the least-squares problem is solved by Levenberg-Marquardt
+(optimistix) with forward-mode Jacobians through the solver. Phases are started from a scan of
+the cross-correlation with the model at the initial guess. Standard errors come from the
+Gauss-Newton covariance ``s^2 (J^T J)^-1`` in the physical parameters, ``s^2`` the residual
+variance; a warning is raised when ``J^T J`` is (nearly) singular in a fitted direction or a
+relative standard error exceeds 1: that parameter is not identifiable from the data given.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optimistix as optx
+
+from .dynamics.model import DTEModel, Operating
+from .dynamics.periodic import cycle_coefficients, make_grid, steady_state
+from .errors import GearInputError
+from .stiffness import Scaled
+
+PARAMETERS = ("mu", "damping_ratio", "stiffness_scale")
+
+
+class IdentifiabilityWarning(UserWarning):
+    """A fitted parameter is (nearly) not determined by the traces."""
+
+
+@dataclass(frozen=True)
+class Trace:
+    """A measured DTE trace: ``time_s`` (s), ``dte_m`` (m), at ``speed`` (rad/s), ``torque``."""
+
+    time_s: np.ndarray
+    dte_m: np.ndarray
+    speed: float
+    torque: float
+    name: str = "trace"
+
+
+def check_trace(time_s, dte_m, name: str = "trace", min_cycles: float = 1.0,
+                mesh_period: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Validate a trace; return float arrays. Errors name the column and the row."""
+    t = np.asarray(time_s, dtype=float)
+    d = np.asarray(dte_m, dtype=float)
+    if t.ndim != 1 or t.shape != d.shape:
+        raise GearInputError(name, f"{t.shape} / {d.shape}", "time_s and dte_m must be 1-D "
+                             "columns of the same length")
+    if t.size < 16:
+        raise GearInputError(name, f"{t.size} rows", "needs at least 16 samples")
+    for col, arr in (("time_s", t), ("dte_m", d)):
+        bad = np.nonzero(~np.isfinite(arr))[0]
+        if bad.size:
+            raise GearInputError(f"{name}: {col}", arr[bad[0]], f"row {bad[0] + 1} is not a "
+                                 "finite number")
+    if np.any(np.diff(t) <= 0):
+        i = int(np.nonzero(np.diff(t) <= 0)[0][0])
+        raise GearInputError(f"{name}: time_s", float(t[i + 1]),
+                             f"row {i + 2} does not increase")
+    if np.ptp(d) > 1e-2:
+        raise GearInputError(f"{name}: dte_m", float(np.ptp(d)), "peak-to-peak above 1 cm: "
+                             "the DTE must be in metres (e.g. 1.2e-5, not 12 um)")
+    if np.ptp(d) == 0:
+        raise GearInputError(f"{name}: dte_m", float(d[0]), "is constant: nothing to fit")
+    if mesh_period is not None and np.ptp(t) < min_cycles * mesh_period:
+        raise GearInputError(f"{name}: time_s", f"{np.ptp(t):.4g} s", f"covers less than "
+                             f"{min_cycles:g} mesh cycle(s) of {mesh_period:.4g} s")
+    return t, d
+
+
+def load_trace_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
+    """Read ``time_s,dte_m`` columns (header required, ``#`` comments allowed)."""
+    path = Path(path)
+    try:
+        with path.open(newline="") as fh:
+            rows = [r for r in csv.reader(line for line in fh if not line.startswith("#")) if r]
+    except OSError as err:
+        raise GearInputError("--trace", str(path), f"cannot be read ({err.strerror})") from None
+    if not rows or [h.strip() for h in rows[0]] != ["time_s", "dte_m"]:
+        raise GearInputError(f"{path.name}: columns", ",".join(rows[0]) if rows else "",
+                             "expected exactly the columns time_s,dte_m")
+    try:
+        data = np.array([[float(x) for x in r] for r in rows[1:]])
+    except ValueError as err:
+        raise GearInputError(path.name, str(err), "every value must be a number") from None
+    if data.ndim != 2 or data.shape[1] != 2:
+        raise GearInputError(path.name, data.shape, "needs two values per row")
+    return check_trace(data[:, 0], data[:, 1], name=path.name)
+
+
+def trace_from_dataarray(da, time_dim: str = "time_s") -> tuple[np.ndarray, np.ndarray]:
+    """A trace from an xarray DataArray of DTE (m) along a time coordinate (s)."""
+    units = da.attrs.get("units", "m")
+    if units not in ("m", "meter", "metre"):
+        raise GearInputError(da.name or "trace", units, "DTE must be in metres (units 'm')")
+    return check_trace(da[time_dim].values, da.values, name=str(da.name))
+
+
+@dataclass
+class FitResult:
+    """Estimates (physical units), standard errors and diagnostics of a fit."""
+
+    estimates: dict[str, float]
+    std_errors: dict[str, float]
+    phases: list[float]
+    offsets_m: list[float]
+    rms_residual_m: float
+    iterations: int
+    converged: bool
+    covariance: np.ndarray
+    fitted: tuple[str, ...]
+    warnings: list[str] = field(default_factory=list)
+    model_traces: list[np.ndarray] = field(default_factory=list)
+
+    def as_dict(self) -> dict:
+        out = {"converged": self.converged, "iterations": self.iterations,
+               "rms_residual_m": self.rms_residual_m, "phases": self.phases,
+               "offsets_m": self.offsets_m, "warnings": self.warnings}
+        for name in PARAMETERS:
+            out[name] = self.estimates[name]
+            out[f"{name}_std"] = self.std_errors.get(name, 0.0)
+        return out
+
+
+def _hermite_periodic(xi, dxi, tau):
+    """Periodic cubic Hermite interpolation of samples ``xi``, slopes ``dxi`` at ``k/M``."""
+    m = xi.shape[-1]
+    x = jnp.mod(tau, 1.0) * m
+    i = jnp.floor(x).astype(int) % m
+    j = (i + 1) % m
+    s = x - jnp.floor(x)
+    h = 1.0 / m
+    h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
+    h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
+    return h00 * xi[i] + h10 * h * dxi[i] + h01 * xi[j] + h11 * h * dxi[j]
+
+
+class _Problem(eqx.Module):
+    """Everything a fit's residuals need; arrays are leaves, so new data reuse the compile."""
+
+    base: object
+    base_mean: jax.Array
+    grid: object
+    speeds: jax.Array
+    torques: jax.Array
+    periods: jax.Array
+    times: tuple
+    data: tuple
+    start: jax.Array  # (mu, zeta, scale)
+    scale_d: jax.Array
+    weights: jax.Array  # per trace: scale_d / (its noise level); 1 before it is estimated
+    fit_idx: tuple[int, ...] = eqx.field(static=True)
+    elastic_only: bool = eqx.field(static=True)
+    profile_error: object = eqx.field(static=True)
+
+    def physical(self, theta):
+        return self.start.at[jnp.asarray(self.fit_idx)].set(jnp.exp(theta))
+
+    def cycles(self, p):
+        m = DTEModel(Scaled(self.base, p[2]), self.elastic_only, self.profile_error,
+                     mean=p[2] * self.base_mean)
+        coef = cycle_coefficients(m, self.grid)
+
+        def one(speed, torque):  # every trace shares the phase grid: one vmapped solve
+            ss = steady_state(m, Operating(speed, torque, p[0], p[1]), coef)
+            xs = m.static_deflection(torque)
+            return ss.xi * xs, ss.dxi * xs
+
+        xi, dxi = jax.vmap(one)(self.speeds, self.torques)
+        return [(xi[k], dxi[k]) for k in range(len(self.times))]
+
+    def model_traces(self, p, phases, offsets):
+        return [_hermite_periodic(xi, dxi, self.times[k] / self.periods[k] + phases[k])
+                + offsets[k] for k, (xi, dxi) in enumerate(self.cycles(p))]
+
+    def residuals(self, p, phases, offsets):
+        pred = self.model_traces(p, phases, offsets)
+        return jnp.concatenate([(pk - dk) * (w / self.scale_d)
+                                for pk, dk, w in zip(pred, self.data, self.weights,
+                                                     strict=True)])
+
+
+def _residuals(y, problem: _Problem):
+    theta, phases, offsets = y
+    return problem.residuals(problem.physical(theta), phases, offsets)
+
+
+@eqx.filter_jit
+def _least_squares(problem, solver, y0, max_steps):
+    return optx.least_squares(_residuals, solver, y0, args=problem, max_steps=max_steps,
+                              throw=False, options={"jac": "fwd"})
+
+
+@eqx.filter_jit
+def _cycles(problem, p):
+    return problem.cycles(p)
+
+
+@eqx.filter_jit
+def _jacobian(problem, p, phases, offsets):
+    """Residuals and their Jacobian in the physical fitted parameters and the nuisances."""
+    n_fit, n_tr = len(problem.fit_idx), len(problem.times)
+    idx = jnp.asarray(problem.fit_idx)
+
+    def r_of(vec):
+        q = p.at[idx].set(vec[:n_fit])
+        return problem.residuals(q, vec[n_fit:n_fit + n_tr], vec[n_fit + n_tr:])
+
+    vec = jnp.concatenate([p[idx], phases, offsets])
+    return r_of(vec), jax.jacfwd(r_of)(vec)
+
+
+@eqx.filter_jit
+def _model_traces(problem, p, phases, offsets):
+    return problem.model_traces(p, phases, offsets)
+
+
+def fit(
+    model: DTEModel,
+    traces: list[Trace],
+    fit: tuple[str, ...] = ("mu", "damping_ratio"),
+    *,
+    mu: float = 0.05,
+    damping_ratio: float = 0.05,
+    stiffness_scale: float = 1.0,
+    samples_per_cycle: int = 256,
+    rtol: float = 1e-10,
+    atol: float = 1e-12,
+    max_steps: int = 200,
+) -> FitResult:
+    """Fit ``fit`` (a subset of ``mu``, ``damping_ratio``, ``stiffness_scale``) to ``traces``.
+
+    The others stay at the values given (``mu``, ``damping_ratio`` and ``stiffness_scale`` are
+    the starting guesses of the fitted ones). Returns a :class:`FitResult`.
+    """
+    fit = tuple(fit)
+    for name in fit:
+        if name not in PARAMETERS:
+            raise GearInputError("fit", name, f"must be among {', '.join(PARAMETERS)}")
+    if not fit or len(set(fit)) != len(fit):
+        raise GearInputError("fit", ",".join(fit), "name each fitted parameter once")
+    start = {"mu": mu, "damping_ratio": damping_ratio, "stiffness_scale": stiffness_scale}
+    for name, value in start.items():
+        if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+            raise GearInputError(name, value, "must be a finite number >= 0")
+        if name in fit and not value > 0:
+            raise GearInputError(name, value, "a fitted parameter's start value must be > 0")
+    if not start["stiffness_scale"] > 0:
+        raise GearInputError("stiffness_scale", stiffness_scale, "must be > 0")
+    if not traces:
+        raise GearInputError("traces", [], "give at least one trace")
+    checked = []
+    for tr in traces:
+        if not (tr.speed > 0 and tr.torque > 0):
+            raise GearInputError(f"{tr.name}: speed/torque", (tr.speed, tr.torque),
+                                 "must both be greater than zero")
+        tc = float(model.pair.mesh_period(tr.speed))
+        t, d = check_trace(tr.time_s, tr.dte_m, tr.name, 1.0, tc)
+        checked.append((t, d, tc))
+    grid = make_grid(model, np.asarray([tr.speed for tr in traces]), samples_per_cycle)
+    problem = _Problem(
+        base=model.stiffness, base_mean=model.mean_stiffness, grid=grid,
+        speeds=jnp.asarray([tr.speed for tr in traces], dtype=float),
+        torques=jnp.asarray([tr.torque for tr in traces], dtype=float),
+        periods=jnp.asarray([c[2] for c in checked]),
+        times=tuple(jnp.asarray(c[0]) for c in checked),
+        data=tuple(jnp.asarray(c[1]) for c in checked),
+        start=jnp.asarray([start[n] for n in PARAMETERS], dtype=float),
+        scale_d=jnp.asarray(max(np.ptp(c[1]) for c in checked)),
+        weights=jnp.ones(len(checked)),
+        fit_idx=tuple(PARAMETERS.index(n) for n in fit),
+        elastic_only=model.friction_on_elastic_only, profile_error=model.profile_error)
+
+    # starting phases and offsets: scan the phase against the model at the starting guess
+    phases0, offsets0 = [], []
+    m_s = samples_per_cycle
+    for k, (xi, _) in enumerate(_cycles(problem, problem.start)):
+        t, d, tc = checked[k]
+        trial = np.arange(m_s) / m_s
+        idx = np.floor(np.mod(t[None, :] / tc + trial[:, None], 1.0) * m_s).astype(int) % m_s
+        pred = np.asarray(xi)[idx]
+        off = (d[None, :] - pred).mean(1)
+        best = int(np.argmin(((pred + off[:, None] - d[None, :]) ** 2).sum(1)))
+        phases0.append(trial[best])
+        offsets0.append(off[best])
+    theta0 = jnp.log(jnp.asarray([start[n] for n in fit], dtype=float))
+    y0 = (theta0, jnp.asarray(phases0), jnp.asarray(offsets0))
+    solver = optx.LevenbergMarquardt(rtol=rtol, atol=atol)
+    sol = _least_squares(problem, solver, y0, max_steps)
+    iterations = int(sol.stats["num_steps"])
+    if len(checked) > 1:
+        # traces may differ in noise: weight each by its own residual level, and refit
+        theta, phases, offsets = sol.value
+        pred = _model_traces(problem, problem.physical(theta), phases, offsets)
+        n_par = (len(fit) + 2 * len(checked)) / len(checked)
+        noise = np.array([np.sqrt(np.sum((np.asarray(pk) - c[1]) ** 2)
+                                  / max(c[1].size - n_par, 1))
+                          for pk, c in zip(pred, checked, strict=True)])
+        noise = np.maximum(noise, 1e-12 * float(problem.scale_d))
+        problem = eqx.tree_at(lambda q: q.weights, problem,
+                              jnp.asarray(float(problem.scale_d) / noise))
+        sol = _least_squares(problem, solver, sol.value, max_steps)
+        iterations += int(sol.stats["num_steps"])
+    theta, phases, offsets = sol.value
+    converged = bool(sol.result == optx.RESULTS.successful)
+    p_hat = problem.physical(theta)
+    est = {n: float(p_hat[i]) for i, n in enumerate(PARAMETERS)}
+
+    # Gauss-Newton covariance s^2 (J^T J)^-1 in the physical parameters (and the nuisances);
+    # residuals and Jacobian are both in units of scale_d, which cancels.
+    r, jac = (np.asarray(x) for x in _jacobian(problem, p_hat, phases, offsets))
+    dof = max(jac.shape[0] - jac.shape[1], 1)
+    s2 = float(r @ r) / dof
+    jtj = jac.T @ jac
+    col = np.sqrt(np.maximum(np.diag(jtj), 1e-300))
+    scaled = jtj / np.outer(col, col)
+    eig = np.linalg.eigvalsh(scaled)
+    cond = float(eig.max() / max(eig.min(), 1e-300))
+    cov = np.linalg.pinv(scaled, rcond=1e-13) / np.outer(col, col) * s2
+    std = {n: float(np.sqrt(max(cov[i, i], 0.0))) for i, n in enumerate(fit)}
+    warns = []
+    if cond > 1e12:
+        warns.append(f"J^T J is nearly singular (condition {cond:.2g}): some combination of "
+                     f"{', '.join(fit)} and the phase/offset nuisances is not determined")
+    for n in fit:
+        if not std[n] < abs(est[n]):
+            warns.append(f"{n} is not identifiable from these traces: standard error "
+                         f"{std[n]:.3g} exceeds the estimate {est[n]:.3g}")
+    for w in warns:
+        warnings.warn(w, IdentifiabilityWarning, stacklevel=2)
+    model_traces = [np.asarray(x) for x in _model_traces(problem, p_hat, phases, offsets)]
+    return FitResult(
+        estimates=est, std_errors=std, phases=[float(x) % 1.0 for x in phases],
+        offsets_m=[float(x) for x in offsets],
+        rms_residual_m=float(np.sqrt(np.mean(np.concatenate(
+            [(np.asarray(mt) - c[1]) ** 2 for mt, c in zip(model_traces, checked, strict=True)
+             ])))),
+        iterations=iterations, converged=converged, covariance=cov[
+            :len(fit), :len(fit)], fitted=fit, warnings=warns, model_traces=model_traces)
