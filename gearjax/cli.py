@@ -304,6 +304,69 @@ def _cmd_sweep(args) -> None:
         print(f"done in {time.perf_counter() - start:.1f} s")
 
 
+def _cmd_fit(args) -> None:
+    import warnings
+
+    from .dynamics import DTEModel, SolverError
+    from .fit import PARAMETERS, IdentifiabilityWarning, Trace, fit, load_trace_csv
+    from .study import parse_list
+
+    pair_file = _load(args)
+    torque = _quantity("--torque", args.torque, "torque")
+    if torque is None:
+        torque = pair_file.input_torque
+    if torque is None or not torque > 0:
+        raise GearInputError("--torque", args.torque, "is required and must be > 0")
+    speeds = parse_list("--speed-rpm", args.speed_rpm)
+    if len(speeds) != len(args.trace):
+        raise GearInputError("--speed-rpm", args.speed_rpm,
+                             f"give one speed per --trace ({len(args.trace)} traces)")
+    if not all(v > 0 for v in speeds):
+        raise GearInputError("--speed-rpm", args.speed_rpm, "speeds must be greater than zero")
+    names = tuple(n.strip() for n in args.fit.split(","))
+    for n in names:
+        if n not in PARAMETERS:
+            raise GearInputError("--fit", args.fit, f"names must be among {', '.join(PARAMETERS)}")
+    traces = []
+    for path, rpm_value in zip(args.trace, speeds, strict=True):
+        t, d = load_trace_csv(path)
+        traces.append(Trace(t, d, rpm_value * math.pi / 30, torque, name=path))
+    model = DTEModel(_build_stiffness(args, pair_file, torque),
+                     friction_on_elastic_only=args.friction_on_elastic_only)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", IdentifiabilityWarning)
+        result = fit(model, traces, names, mu=_number("--mu0", args.mu0),
+                     damping_ratio=_number("--damping-ratio", args.damping_ratio),
+                     samples_per_cycle=args.samples_per_cycle)
+    for w in caught:
+        print(f"gearjax: warning: {w.message}", file=sys.stderr)
+    if not result.converged:
+        raise SolverError(f"the fit did not converge in {result.iterations} iterations")
+    if args.plot:
+        from . import plotting
+
+        ax = None
+        for k, tr in enumerate(traces):
+            ax = plotting.dte_history(tr.time_s * 1e3, tr.dte_m, ax=ax, xlabel="time (ms)",
+                                      ls="", marker=".", ms=2, label=f"measured {k}")
+            ax = plotting.dte_history(tr.time_s * 1e3, result.model_traces[k], ax=ax,
+                                      xlabel="time (ms)", label=f"fitted {k}")
+        ax.set_title(f"fit: mu = {result.estimates['mu']:.4g}, "
+                     f"zeta = {result.estimates['damping_ratio']:.4g}")
+        _save_figure(ax, args.plot)
+    summary = result.as_dict()
+    summary["fitted"] = list(names)
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        for n in PARAMETERS:
+            fitted = n in names
+            print(f"{n:18s} {summary[n]:.6g}" + (f" +- {summary[n + '_std']:.3g}" if fitted
+                                                  else " (fixed)"))
+        print(f"{'rms residual':18s} {summary['rms_residual_m']:.4g} m")
+        print(f"{'iterations':18s} {summary['iterations']} (converged)")
+
+
 def _mm(x: float) -> str:
     return f"{x * 1e3:.6g} mm ({x / 0.0254:.6g} in)"
 
@@ -363,6 +426,25 @@ def build_parser() -> argparse.ArgumentParser:
                    help="output folder (default gearjax-sweep)")
     p.add_argument("--quiet", action="store_true", help="no progress output")
     p.set_defaults(func=_cmd_sweep)
+
+    p = sub.add_parser("fit", help="fit mu, damping ratio (and a stiffness scale) to DTE traces")
+    p.add_argument("--trace", required=True, action="append", metavar="FILE.csv",
+                   help="measured DTE, columns time_s,dte_m (repeat for several traces)")
+    _add_pair_options(p)
+    p.add_argument("--speed-rpm", required=True, metavar="X[,X...]",
+                   help="pinion speed of each trace (rpm)")
+    p.add_argument("--torque", metavar="Q", help="pinion torque, e.g. '2000 lbf*in'")
+    p.add_argument("--fit", default="mu,damping_ratio",
+                   help="parameters to fit: mu, damping_ratio, stiffness_scale")
+    _add_stiffness_options(p, "ltca", "--stiffness")
+    p.add_argument("--mu0", default="0.05", help="starting value of mu (default 0.05)")
+    p.add_argument("--damping-ratio", default="0.05",
+                   help="zeta: fixed if not fitted, else the starting value (default 0.05)")
+    p.add_argument("--friction-on-elastic-only", action="store_true")
+    p.add_argument("--samples-per-cycle", type=int, default=256)
+    p.add_argument("--plot", metavar="FILE.png")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=_cmd_fit)
     return parser
 
 

@@ -1,0 +1,165 @@
+"""Identification of mu and zeta from noisy synthetic DTE traces with unknown phase."""
+
+import json
+import warnings
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import gearjax
+from gearjax.cli import main
+from gearjax.dynamics import DTEModel, Operating, periodic_response, rpm
+from gearjax.errors import GearInputError
+from gearjax.fit import (
+    IdentifiabilityWarning,
+    Trace,
+    _hermite_periodic,
+    _jacobian,
+    _Problem,
+    check_trace,
+    fit,
+    load_trace_csv,
+)
+from gearjax.stiffness.factory import build_stiffness
+from gearjax.study import paper_mean_stiffness
+
+MU, ZETA = 0.08, 0.04
+SPEEDS = (3000.0, 5500.0)
+
+
+@pytest.fixture(scope="module")
+def setup():
+    pf = gearjax.load_preset("nasa-art")
+    model = DTEModel(build_stiffness(pf, "ltca", mean=paper_mean_stiffness()))
+    clean = []
+    for k, sp in enumerate(SPEEDS):
+        op = Operating(rpm(sp), pf.input_torque, MU, ZETA)
+        res = periodic_response(model, op, 1024)  # finer than the fit's grid
+        tc = float(model.pair.mesh_period(op.speed))
+        t = np.sort(np.random.default_rng(k).uniform(0, 12 * tc, 480))  # non-uniform times
+        d = np.asarray(_hermite_periodic(res.dte, res.dte_rate * tc, t / tc + 0.37 * (k + 1)))
+        clean.append((t, d + 4e-6, float(op.speed)))
+    return pf, model, clean
+
+
+def _noisy(pf, clean, seed, level=0.02):
+    rng = np.random.default_rng(100 + seed)
+    return [Trace(t, d + rng.normal(0, level * np.ptp(d), d.size), sp, pf.input_torque)
+            for t, d, sp in clean]
+
+
+def test_recovers_known_parameters_from_far_start(setup):
+    pf, model, clean = setup
+    res = fit(model, _noisy(pf, clean, 0), ("mu", "damping_ratio"), mu=0.3, damping_ratio=0.2)
+    assert res.converged
+    for name, truth in (("mu", MU), ("damping_ratio", ZETA)):
+        # one noisy draw: the truth lies within 3 standard errors (the 2-SE coverage over
+        # repeated draws is checked in the Monte-Carlo test below)
+        assert abs(res.estimates[name] - truth) < 3 * res.std_errors[name], name
+        assert res.std_errors[name] < 0.05 * truth
+    assert res.rms_residual_m == pytest.approx(
+        0.02 * np.mean([np.ptp(d) for _, d, _ in clean]), rel=0.3)
+
+
+def test_standard_errors_match_monte_carlo_scatter(setup):
+    pf, model, clean = setup
+    est, se = [], []
+    for seed in range(1, 9):
+        res = fit(model, _noisy(pf, clean, seed), ("mu", "damping_ratio"), mu=0.1,
+                  damping_ratio=0.05)
+        assert res.converged
+        est.append([res.estimates["mu"], res.estimates["damping_ratio"]])
+        se.append([res.std_errors["mu"], res.std_errors["damping_ratio"]])
+    est_a, se_a = np.asarray(est), np.asarray(se)
+    within = np.abs(est_a - [MU, ZETA]) < 2 * se_a
+    assert within.sum(0).min() >= 6  # about 95 % of draws within 2 SE: at least 6 of 8
+    scatter = np.std(est, axis=0, ddof=1)
+    ratio = scatter / np.mean(se, axis=0)
+    # 8 fits: the sample standard deviation itself is uncertain by about 25 %
+    assert np.all((ratio > 0.5) & (ratio < 1.7)), ratio
+    assert np.all(np.abs(np.mean(est, axis=0) - [MU, ZETA]) < 3 * np.mean(se, axis=0) / np.sqrt(8))
+
+
+def test_jacobian_against_finite_differences(setup):
+    pf, model, clean = setup
+    traces = _noisy(pf, clean, 0)
+    res = fit(model, traces, ("mu", "damping_ratio"), mu=MU, damping_ratio=ZETA)
+    from gearjax.dynamics.periodic import make_grid
+
+    grid = make_grid(model, np.array(SPEEDS) * np.pi / 30, 256)
+    prob = _Problem(base=model.stiffness, base_mean=model.mean_stiffness, grid=grid,
+                    speeds=jnp.asarray([c[2] for c in clean]),
+                    torques=jnp.full(2, pf.input_torque),
+                    periods=jnp.asarray([float(model.pair.mesh_period(c[2])) for c in clean]),
+                    times=tuple(jnp.asarray(tr.time_s) for tr in traces),
+                    data=tuple(jnp.asarray(tr.dte_m) for tr in traces),
+                    start=jnp.asarray([MU, ZETA, 1.0]), scale_d=jnp.asarray(1e-5),
+                    weights=jnp.ones(2), fit_idx=(0, 1), elastic_only=False,
+                    profile_error=None)
+    p = jnp.asarray([res.estimates["mu"], res.estimates["damping_ratio"], 1.0])
+    ph, off = jnp.asarray(res.phases), jnp.asarray(res.offsets_m)
+    r0, jac = _jacobian(prob, p, ph, off)
+    for i, h in enumerate((1e-6, 1e-6)):
+        dp = jnp.zeros(3).at[i].set(h)
+        fd = (prob.residuals(p + dp, ph, off) - prob.residuals(p - dp, ph, off)) / (2 * h)
+        np.testing.assert_allclose(jac[:, i], fd, rtol=1e-4, atol=1e-6 * float(jnp.abs(fd).max()))
+
+
+def test_unidentifiable_parameter_warns(setup):
+    """Noise far above the friction and damping signatures: neither is determined."""
+    pf, model, clean = setup
+    t, d, sp = clean[0]
+    noisy = d + np.random.default_rng(3).normal(0, 3 * np.ptp(d), d.size)
+    with pytest.warns(IdentifiabilityWarning, match="not identifiable"):
+        res = fit(model, [Trace(t, noisy, sp, pf.input_torque)], ("mu", "damping_ratio"),
+                  mu=0.1, damping_ratio=0.05)
+    assert res.warnings
+
+
+@pytest.mark.parametrize("t, d, words", [
+    (np.linspace(0, 1, 100), np.full(100, np.nan), "not a finite number"),
+    (np.linspace(0, 1, 10), np.linspace(0, 1e-6, 10), "at least 16"),
+    (np.r_[np.linspace(0, 1, 50), 0.5], np.linspace(0, 1e-6, 51), "does not increase"),
+    (np.linspace(0, 1, 100), np.sin(np.linspace(0, 10, 100)) * 12.0, "metres"),
+])
+def test_bad_traces(t, d, words):
+    with pytest.raises(GearInputError, match=words):
+        check_trace(t, d)
+
+
+def test_trace_too_short_for_a_cycle(setup):
+    pf, model, clean = setup
+    t, d, sp = clean[0]
+    keep = t < 0.5 * float(model.pair.mesh_period(sp))
+    with pytest.raises(GearInputError, match="mesh cycle"):
+        fit(model, [Trace(t[keep], d[keep], sp, pf.input_torque)])
+
+
+def test_trace_csv_columns(tmp_path):
+    path = tmp_path / "x.csv"
+    path.write_text("t,dte\n0,1\n")
+    with pytest.raises(GearInputError, match="time_s,dte_m"):
+        load_trace_csv(path)
+
+
+def test_fit_cli(setup, tmp_path, capsys):
+    pf, model, clean = setup
+    t, d, sp = clean[0]
+    d = d + np.random.default_rng(9).normal(0, 0.01 * np.ptp(d), d.size)
+    path = tmp_path / "trace.csv"
+    np.savetxt(path, np.column_stack([t, d]), delimiter=",", header="time_s,dte_m",
+               comments="", fmt="%.15g")
+    plot = tmp_path / "fit.png"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", IdentifiabilityWarning)
+        assert main(["fit", "--trace", str(path), "--preset", "nasa-art", "--speed-rpm",
+                     str(SPEEDS[0]), "--torque", "2000 lbf*in", "--mean-stiffness",
+                     "4.56e6 lbf/in", "--mu0", "0.2", "--damping-ratio", "0.1", "--json",
+                     "--plot", str(plot)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    for key in ("mu", "mu_std", "damping_ratio", "damping_ratio_std", "converged",
+                "rms_residual_m"):
+        assert key in out
+    assert out["converged"] and abs(out["mu"] - MU) < 3 * out["mu_std"]
+    assert plot.stat().st_size > 10_000
