@@ -33,6 +33,7 @@ from gearjax.study import paper_mean_stiffness
 from gearjax.sweep import sweep
 
 CYCLES = 60
+RTOL = 1e-7  # a typical user setting; the achieved accuracy is printed
 
 
 def scipy_point(model: DTEModel, table, speed_rad_s, torque, mu, zeta, samples=256):
@@ -67,13 +68,13 @@ def scipy_point(model: DTEModel, table, speed_rad_s, torque, mu, zeta, samples=2
     k0, f0 = factors(0.0)
     t_eval = (CYCLES - 1 + np.arange(samples) / samples) * tc
     sol = solve_ivp(rhs, (0.0, CYCLES * tc), [w / np.sum(f0 * k0), 0.0], method="DOP853",
-                    rtol=1e-9, atol=1e-15, t_eval=t_eval)
+                    rtol=RTOL, atol=1e-15, t_eval=t_eval)
     return sol.y[0]
 
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--baseline-points", type=int, default=8,
+    parser.add_argument("--baseline-points", type=int, default=4,
                         help="SciPy points timed (spread over the speed range, both mu)")
     parser.add_argument("--no-main-job", action="store_true")
     args = parser.parse_args(argv)
@@ -120,7 +121,7 @@ def main(argv=None):
     print(f"  warm sweep (median of 3)          {warm:8.3f} s  "
           f"({warm / n_points * 1e6:.1f} us per steady state)")
     print(f"  peak resident memory so far       {rss_gb:8.3f} GB")
-    print(f"SciPy solve_ivp loop, DOP853 rtol=1e-9, {CYCLES} cycles per speed, "
+    print(f"SciPy solve_ivp loop, DOP853 rtol={RTOL:g}, {CYCLES} cycles per speed, "
           f"{pick.size * len(mus)} points timed")
     print(f"  per point                         {per_point:8.3f} s")
     print(f"  extrapolated to {n_points} points      {scipy_total:8.1f} s")
