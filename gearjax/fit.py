@@ -31,6 +31,7 @@ import optimistix as optx
 
 from .dynamics.model import DTEModel, Operating
 from .dynamics.periodic import cycle_coefficients, make_grid, steady_state
+from .dynamics.post import periodic_hermite
 from .errors import GearInputError
 from .stiffness import Scaled
 
@@ -136,19 +137,6 @@ class FitResult:
         return out
 
 
-def _hermite_periodic(xi, dxi, tau):
-    """Periodic cubic Hermite interpolation of samples ``xi``, slopes ``dxi`` at ``k/M``."""
-    m = xi.shape[-1]
-    x = jnp.mod(tau, 1.0) * m
-    i = jnp.floor(x).astype(int) % m
-    j = (i + 1) % m
-    s = x - jnp.floor(x)
-    h = 1.0 / m
-    h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
-    h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
-    return h00 * xi[i] + h10 * h * dxi[i] + h01 * xi[j] + h11 * h * dxi[j]
-
-
 class _Problem(eqx.Module):
     """Everything a fit's residuals need; arrays are leaves, so new data reuse the compile."""
 
@@ -184,7 +172,7 @@ class _Problem(eqx.Module):
         return [(xi[k], dxi[k]) for k in range(len(self.times))]
 
     def model_traces(self, p, phases, offsets):
-        return [_hermite_periodic(xi, dxi, self.times[k] / self.periods[k] + phases[k])
+        return [periodic_hermite(xi, dxi, self.times[k] / self.periods[k] + phases[k])
                 + offsets[k] for k, (xi, dxi) in enumerate(self.cycles(p))]
 
     def residuals(self, p, phases, offsets):

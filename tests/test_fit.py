@@ -9,12 +9,11 @@ import pytest
 
 import gearjax
 from gearjax.cli import main
-from gearjax.dynamics import DTEModel, Operating, periodic_response, rpm
+from gearjax.dynamics import DTEModel, Operating, periodic_response, rpm, sample_steady_state
 from gearjax.errors import GearInputError
 from gearjax.fit import (
     IdentifiabilityWarning,
     Trace,
-    _hermite_periodic,
     _jacobian,
     _Problem,
     check_trace,
@@ -38,7 +37,7 @@ def setup():
         res = periodic_response(model, op, 1024)  # finer than the fit's grid
         tc = float(model.pair.mesh_period(op.speed))
         t = np.sort(np.random.default_rng(k).uniform(0, 12 * tc, 480))  # non-uniform times
-        d = np.asarray(_hermite_periodic(res.dte, res.dte_rate * tc, t / tc + 0.37 * (k + 1)))
+        d = np.asarray(sample_steady_state(res, t, tc, 0.37 * (k + 1)))
         clean.append((t, d + 4e-6, float(op.speed)))
     return pf, model, clean
 

@@ -12,4 +12,5 @@ from .periodic import periodic_response as periodic_response
 from .post import dte_statistics as dte_statistics
 from .post import order_amplitudes as order_amplitudes
 from .post import pair_forces as pair_forces
+from .post import sample_steady_state as sample_steady_state
 from .post import spectrum as spectrum

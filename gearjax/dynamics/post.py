@@ -58,3 +58,27 @@ def pair_forces(model: DTEModel, op: Operating, phase: ArrayLike, dte: ArrayLike
     normal = k * (jnp.asarray(dte)[..., None] - t["e"]) + c * (
         jnp.asarray(dte_rate)[..., None] - t["de"] / tc)
     return {"normal": normal, "friction": op.mu * t["sigma"] * normal}
+
+
+def periodic_hermite(xi, dxi, tau):
+    """Periodic cubic Hermite interpolation of samples ``xi``, slopes ``dxi`` at ``k/M``."""
+    m = xi.shape[-1]
+    x = jnp.mod(tau, 1.0) * m
+    i = jnp.floor(x).astype(int) % m
+    j = (i + 1) % m
+    s = x - jnp.floor(x)
+    h = 1.0 / m
+    h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
+    h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
+    return h00 * xi[i] + h10 * h * dxi[i] + h01 * xi[j] + h11 * h * dxi[j]
+
+
+def sample_steady_state(response, time_s: ArrayLike, mesh_period: float,
+                        phase0: float = 0.0) -> Array:
+    """A periodic steady state (:class:`PeriodicResponse`) sampled at arbitrary times (m).
+
+    ``delta(t) = delta_ss(t / t_c + phase0)``, by periodic cubic Hermite interpolation of the
+    samples and their rates; e.g. to make a synthetic measurement.
+    """
+    tau = jnp.asarray(time_s) / mesh_period + phase0
+    return periodic_hermite(response.dte, response.dte_rate * mesh_period, tau)

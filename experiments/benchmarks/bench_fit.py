@@ -1,0 +1,94 @@
+"""Fit time: gearjax's Levenberg-Marquardt with forward-mode Jacobians through the solver,
+against SciPy's ``least_squares`` on the same compiled residuals with finite differences.
+
+Synthetic NASA-ART data: three speeds, 600 samples each, 2 % noise, unknown phases and
+offsets; mu and zeta fitted from a start far from the truth. Both fits run in this process;
+the ratio of their warm times is printed (the residual function is compiled once and shared,
+so the comparison isolates the derivative and the optimiser).
+
+Run: ``python experiments/benchmarks/bench_fit.py``.
+"""
+
+from __future__ import annotations
+
+import time
+
+import equinox as eqx
+import jax.numpy as jnp
+import numpy as np
+from scipy.optimize import least_squares
+
+import gearjax
+from gearjax.dynamics import DTEModel, Operating, periodic_response, rpm, sample_steady_state
+from gearjax.fit import Trace, _residuals, fit
+from gearjax.stiffness.factory import build_stiffness
+from gearjax.study import paper_mean_stiffness
+
+MU, ZETA = 0.08, 0.04
+
+
+def main():
+    pf = gearjax.load_preset("nasa-art")
+    model = DTEModel(build_stiffness(pf, "ltca", mean=paper_mean_stiffness()))
+    rng = np.random.default_rng(0)
+    traces = []
+    for speed in (3000.0, 5000.0, 7000.0):
+        op = Operating(rpm(speed), pf.input_torque, MU, ZETA)
+        res = periodic_response(model, op, 1024)
+        tc = float(model.pair.mesh_period(op.speed))
+        t = np.sort(rng.uniform(0, 15 * tc, 600))
+        d = np.asarray(sample_steady_state(res, t, tc, rng.uniform())) + 3e-6
+        traces.append(Trace(t, d + rng.normal(0, 0.02 * np.ptp(d), d.size), float(op.speed),
+                            pf.input_torque))
+
+    t0 = time.perf_counter()
+    cold = fit(model, traces, mu=0.3, damping_ratio=0.2)
+    t_cold = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    warm = fit(model, traces, mu=0.3, damping_ratio=0.2)
+    t_warm = time.perf_counter() - t0
+
+    # SciPy baseline on the same residuals (compiled once), 2-point finite differences
+    from gearjax.dynamics.periodic import make_grid
+    from gearjax.fit import _Problem
+
+    grid = make_grid(model, np.array([tr.speed for tr in traces]), 256)
+    problem = _Problem(
+        base=model.stiffness, base_mean=model.mean_stiffness, grid=grid,
+        speeds=jnp.asarray([tr.speed for tr in traces]),
+        torques=jnp.asarray([tr.torque for tr in traces]),
+        periods=jnp.asarray([float(model.pair.mesh_period(tr.speed)) for tr in traces]),
+        times=tuple(jnp.asarray(tr.time_s) for tr in traces),
+        data=tuple(jnp.asarray(tr.dte_m) for tr in traces),
+        start=jnp.asarray([0.3, 0.2, 1.0]), scale_d=jnp.asarray(1e-5),
+        weights=jnp.ones(3), fit_idx=(0, 1), elastic_only=False, profile_error=None)
+    resid = eqx.filter_jit(lambda y, p: _residuals(y, p))
+    y0 = (jnp.log(jnp.asarray([0.3, 0.2])), jnp.asarray(cold.phases),
+          jnp.asarray(cold.offsets_m))  # same phases as gearjax found: a generous start
+
+    def f(x):
+        return np.asarray(resid((jnp.asarray(x[:2]), jnp.asarray(x[2:5]),
+                                 jnp.asarray(x[5:])), problem))
+
+    x0 = np.concatenate([np.asarray(a) for a in y0])
+    f(x0)  # compile
+    t0 = time.perf_counter()
+    sp = least_squares(f, x0, method="trf", x_scale="jac", xtol=1e-12, ftol=1e-12,
+                       gtol=1e-12)
+    t_scipy = time.perf_counter() - t0
+    mu_sp, zeta_sp = np.exp(sp.x[:2])
+
+    print("gearjax fit (optimistix LM, forward-mode Jacobian), 3 traces x 600 samples")
+    print(f"  cold (compile + fit)  {t_cold:7.2f} s   mu = {cold.estimates['mu']:.5f} "
+          f"+- {cold.std_errors['mu']:.5f}, zeta = {cold.estimates['damping_ratio']:.5f} "
+          f"+- {cold.std_errors['damping_ratio']:.5f}  (true {MU}, {ZETA})")
+    print(f"  warm                  {t_warm:7.2f} s   {warm.iterations} iterations")
+    print("SciPy least_squares (trf, 2-point finite differences), same compiled residuals")
+    print(f"  warm                  {t_scipy:7.2f} s   {sp.nfev} evaluations, "
+          f"{sp.njev} FD Jacobians, "
+          f"mu = {mu_sp:.5f}, zeta = {zeta_sp:.5f}")
+    print(f"RATIO warm: SciPy-FD / gearjax = {t_scipy / t_warm:.1f}x")
+
+
+if __name__ == "__main__":
+    main()
