@@ -281,3 +281,54 @@ def test_bad_operating_values(pair, curve):
         periodic_response(model, Operating(0.0, TORQUE, 0.1, 0.05))
     with pytest.raises(gearjax.GearInputError, match="damping_ratio"):
         periodic_response(model, Operating(rpm(1000.0), TORQUE, 0.1, float("nan")))
+
+
+def test_two_dof_diffrax_matches_single_dof(pair, curve):
+    from gearjax.dynamics import march_two_dof
+
+    model = DTEModel(PairCurve(pair, *curve))
+    op = Operating(rpm(10000.0), TORQUE, 0.1, 0.08)
+    res = periodic_response(model, op, 64)
+    two = march_two_dof(model, op, cycles=40, samples_per_cycle=64)
+    last = np.asarray(two.dte[-65:-1])
+    assert np.max(np.abs(last - np.asarray(res.dte))) < 1e-6 * np.ptp(res.dte)
+
+
+def test_constant_profile_error_shifts_the_dte(pair, curve):
+    # N_j = k_j (delta - e): a constant profile error e on every pair shifts delta by e
+    e = 2e-6
+    plain = DTEModel(PairCurve(pair, *curve))
+    shifted = DTEModel(PairCurve(pair, *curve), profile_error=lambda u: jnp.full_like(u, e))
+    op = Operating(rpm(6000.0), TORQUE, 0.1, 0.05)
+    a, b = periodic_response(plain, op, 64), periodic_response(shifted, op, 64)
+    np.testing.assert_allclose(np.asarray(b.dte), np.asarray(a.dte) + e, rtol=0,
+                               atol=1e-9 * float(np.ptp(a.dte)) + 1e-15)
+
+
+def test_forces_balance_and_spectrum(pair, curve):
+    from gearjax.dynamics import pair_forces, spectrum
+
+    model = DTEModel(PairCurve(pair, *curve))
+    # quasi-static: sum_j (1 - mu sigma_j beta_j) N_j = W
+    op = Operating(rpm(5.0), TORQUE, 0.1, 0.05)
+    res = periodic_response(model, op, 128)
+    f = pair_forces(model, op, res.phase, res.dte, res.dte_rate)
+    t = model.slot_terms(jnp.asarray(res.phase))
+    lhs = np.asarray(((1 - 0.1 * t["sigma_beta"]) * f["normal"]).sum(-1))
+    jumps = np.array(model.jump_phases())
+    far = np.min(np.abs(((np.asarray(res.phase)[:, None] - jumps) + 0.5) % 1 - 0.5), -1) > 0.02
+    w = float(pair.transmitted_load(TORQUE))
+    np.testing.assert_allclose(lhs[far], w, rtol=1e-4)
+    np.testing.assert_allclose(np.asarray(f["friction"]),
+                               0.1 * np.asarray(t["sigma"]) * np.asarray(f["normal"]))
+    # the spectrum of a marched steady trace shows the mesh-order amplitudes
+    op = Operating(rpm(6000.0), TORQUE, 0.1, 0.05)
+    periodic = periodic_response(model, op, 64)
+    marched = march(model, op, cycles=72, samples_per_cycle=64)
+    steady = np.asarray(marched.dte[-64 * 32 - 1:-1])  # 32 whole cycles
+    freq, amp = spectrum(steady, float(marched.time[1] - marched.time[0]), window="none")
+    fm = float(pair.mesh_frequency(op.speed))
+    orders = np.asarray(order_amplitudes(periodic.dte, 4))
+    for n in (1, 2, 3):
+        i = int(np.argmin(np.abs(freq - n * fm)))
+        assert amp[i] == pytest.approx(orders[n - 1], rel=1e-5)

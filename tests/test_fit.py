@@ -162,3 +162,17 @@ def test_fit_cli(setup, tmp_path, capsys):
         assert key in out
     assert out["converged"] and abs(out["mu"] - MU) < 3 * out["mu_std"]
     assert plot.stat().st_size > 10_000
+
+
+def test_trace_from_xarray():
+    import xarray as xr
+
+    from gearjax.fit import trace_from_dataarray
+
+    t = np.linspace(0, 1e-2, 200)
+    da = xr.DataArray(1e-5 * np.sin(2 * np.pi * 400 * t), coords={"time_s": t},
+                      dims="time_s", name="dte", attrs={"units": "m"})
+    tt, dd = trace_from_dataarray(da)
+    np.testing.assert_array_equal(tt, t)
+    with pytest.raises(GearInputError, match="metres"):
+        trace_from_dataarray(da.assign_attrs(units="um"))

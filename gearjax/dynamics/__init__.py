@@ -14,3 +14,4 @@ from .post import order_amplitudes as order_amplitudes
 from .post import pair_forces as pair_forces
 from .post import sample_steady_state as sample_steady_state
 from .post import spectrum as spectrum
+from .two_dof import march_two_dof as march_two_dof
