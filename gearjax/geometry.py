@@ -282,7 +282,9 @@ def make_pair(
     Args:
         pinion, gear: dicts with keys ``teeth``, ``outside_diameter``, ``root_diameter``,
             ``face_width``, ``rim_diameter``, ``inertia`` and optionally ``tooth_thickness``
-            (default: the standard ``pi m / 2``) or ``profile_shift`` ``x``.
+            or ``profile_shift`` ``x``. Without either for both gears, the teeth are taken to
+            mesh without backlash at the centre distance, the shift split equally (standard
+            teeth ``pi m / 2`` at the standard centre distance).
         module: ``m`` (m). pressure_angle: reference pressure angle ``phi`` (rad).
         center_distance: ``a`` (m); default the standard ``m (z_1 + z_2) / 2``.
 
@@ -295,6 +297,21 @@ def make_pair(
             "mesh.pressure_angle", pressure_angle,
             "must lie between 0 and 45 deg (a bare number is radians; write e.g. '20 deg')",
         )
+    thickness_given = any(k in d for d in (pinion, gear) for k in ("tooth_thickness",
+                                                                    "profile_shift"))
+    default_shift = 0.0
+    if not thickness_given and center_distance is not None:
+        # no tooth-thickness data: assume the shifts that mesh without backlash at this centre
+        # distance, split equally (zero at the standard centre distance)
+        z_sum = int(pinion["teeth"]) + int(gear["teeth"]) if all(
+            isinstance(d["teeth"], (int, np.integer)) and not isinstance(d["teeth"], bool)
+            for d in (pinion, gear)) else 0
+        ratio = module * z_sum / 2 * math.cos(pressure_angle) / float(center_distance)
+        if z_sum and 0 < ratio < 1:
+            phi_w = math.acos(ratio)
+            inv = lambda a: math.tan(a) - a  # noqa: E731
+            x_sum = (inv(phi_w) - inv(pressure_angle)) * z_sum / (2 * math.tan(pressure_angle))
+            default_shift = x_sum / 2
     gears = []
     for label, data in (("pinion", pinion), ("gear", gear)):
         teeth = data["teeth"]
@@ -313,7 +330,7 @@ def make_pair(
         if "tooth_thickness" in data:
             thickness = _positive(f"{label}.tooth_thickness", data["tooth_thickness"])
         else:
-            shift = float(data.get("profile_shift", 0.0))
+            shift = float(data.get("profile_shift", default_shift))
             thickness = standard_tooth_thickness(module, pressure_angle, shift)
             if thickness <= 0:
                 raise GearInputError(f"{label}.profile_shift", shift,

@@ -48,8 +48,10 @@ BAD = [
      "pinion.outside_diameter", "base circle"),
     # pulled apart: contact ratio below 1
     (_edit("mesh", "center_distance", "3.6 in"), "contact_ratio", "at least 1"),
-    # pushed together: the standard-thickness teeth no longer fit
-    (_edit("mesh", "center_distance", "3.49 in"), "mesh.center_distance", "cannot mesh"),
+    # pushed together: teeth of the given thickness no longer fit
+    ({**_edit("mesh", "center_distance", "3.49 in"),
+      "pinion": {**NASA_ART["pinion"], "tooth_thickness": "0.196 in"}},
+     "mesh.center_distance", "cannot mesh"),
     (_edit("mesh", "center_distance", "3.0 in"), "mesh.center_distance", ""),
 ]
 
@@ -100,3 +102,12 @@ def test_cli_usage_errors_are_one_line():
         result = _cli(*args)
         assert result.returncode == 2, args
         assert len(result.stderr.strip().splitlines()) == 1, result.stderr
+
+
+def test_centre_distance_without_thickness_data_assumes_tight_mesh(tmp_path):
+    # no tooth thickness or shift given: the teeth are taken to fit without backlash
+    data = _edit("mesh", "center_distance", "3.49 in")
+    pair = gearjax.load_pair(write_pair(tmp_path, data)).pair
+    s = gearjax.geometry_summary(pair)
+    assert abs(s["backlash_m"]) < 1e-12
+    assert s["operating_pressure_angle_deg"] < 25
