@@ -292,6 +292,21 @@ def test_bad_pair_tables(tmp_path, pair, content, words):
         load_pair_curve(pair, path)
 
 
+def test_ltca_output_reads_back_as_a_static_table(tmp_path, ltca):
+    """``gearjax stiffness --model ltca --out`` (with the early-contact column) round trip."""
+    from gearjax.cli import main
+
+    path = tmp_path / "ltca.csv"
+    assert main(["stiffness", "--preset", "nasa-art", "--model", "ltca", "--samples-per-cycle",
+                 "1024", "--out", str(path)]) == 0
+    table = load_static_analysis(ltca.pair, path)
+    tau = jnp.asarray(np.arange(1000) / 1000)
+    want = np.asarray(evaluate(ltca, tau)).sum(-1)
+    got = np.asarray(evaluate(table, tau)).sum(-1)
+    np.testing.assert_allclose(got, want, rtol=1e-3)  # spline of a kinked curve near kinks
+    assert table.slots[0] == -1
+
+
 def test_bad_static_table(tmp_path, pair):
     path = tmp_path / "bad.csv"
     path.write_text("phase,ste_m,pair0_load_n\n0,1e-5,10\n0.25,0,10\n0.5,1e-5,10\n0.75,1e-5,1\n")

@@ -99,13 +99,13 @@ def _read_columns(path: str | Path, required: list[str], prefix_optional: str | 
         raise GearInputError("table", str(path), "is empty")
     header = [h.strip() for h in rows[0]]
     extra = [h for h in header if h not in required
-             and not (prefix_optional and h.startswith(prefix_optional))]
+             and not (prefix_optional and h.startswith(tuple(np.atleast_1d(prefix_optional))))]
     missing = [h for h in required if h not in header]
     if missing or extra:
         raise GearInputError(
             f"{path.name}: columns", ",".join(header),
             f"expected columns {','.join(required)}"
-            + (f" and {prefix_optional}N_load_n for each pair" if prefix_optional else ""),
+            + (" and pairN_load_n for each pair" if prefix_optional else ""),
         )
     data = {}
     for j, name in enumerate(header):
@@ -133,20 +133,23 @@ def load_pair_curve(pair: GearPair, path: str | Path) -> PairCurve:
     return PairCurve(pair, x, y, source=name)
 
 
-def static_analysis_to_curve(phase, ste, loads, source="table"):
+def static_analysis_to_curve(phase, ste, loads, source="table", offsets=None):
     """``k_j = N_j / eps_l`` of a static analysis, as samples ``(u, k)`` of one pair's curve.
 
     Args:
         phase: (n,) mesh phases in [0, 1), increasing from 0.
         ste: (n,) loaded static transmission error (m), > 0.
         loads: (n, pairs) loads (N) of pair 0, 1, ... (pair ``j`` has roll ``phase + j``).
+        offsets: the ``j`` of each column (default 0, 1, ...; -1 for the next pair, already
+            in early contact before it reaches A), increasing.
     """
     phase, ste, loads = (np.asarray(a, dtype=float) for a in (phase, ste, loads))
     if np.any(ste <= 0):
         i = int(np.nonzero(ste <= 0)[0][0])
         raise GearInputError(f"{source}: ste_m", float(ste[i]), f"row {i + 1} must be > 0")
     k = loads / ste[:, None]
-    u = (phase[:, None] + np.arange(loads.shape[1])).T.ravel()
+    offsets = np.arange(loads.shape[1]) if offsets is None else np.asarray(offsets)
+    u = (phase[:, None] + offsets).T.ravel()
     k = k.T.ravel()
     on = np.nonzero(k > 0)[0]
     lo, hi = max(on[0] - 1, 0), min(on[-1] + 1, k.size - 1)  # keep one zero at each end
@@ -154,9 +157,15 @@ def static_analysis_to_curve(phase, ste, loads, source="table"):
 
 
 def load_static_analysis(pair: GearPair, path: str | Path) -> PairCurve:
-    """Read a ``phase,ste_m,pair0_load_n,...`` CSV of a static FE analysis."""
+    """Read a ``phase,ste_m,pair0_load_n,...`` CSV of a static FE analysis.
+
+    An optional ``pair_next_load_n`` column holds the pair that enters at the next phase 0
+    and is already in early contact; stiffness columns that ``gearjax stiffness --out``
+    writes beside the loads (``*_stiffness_n_per_m``) are ignored, so its output reads back.
+    """
     name = Path(path).name
-    data = _read_columns(path, ["phase", "ste_m"], prefix_optional="pair")
+    data = _read_columns(path, ["phase", "ste_m"], prefix_optional=("pair", "total_stiffness"))
+    data = {k: v for k, v in data.items() if not k.endswith("_stiffness_n_per_m")}
     pair_cols = sorted((c for c in data if c.startswith("pair")), key=_pair_index(name))
     if not pair_cols:
         raise GearInputError(f"{name}: columns", ",".join(data),
@@ -170,14 +179,18 @@ def load_static_analysis(pair: GearPair, path: str | Path) -> PairCurve:
     if phase[0] > 1e-9 or phase[-1] < 1 - 1.5 * spacing or phase[-1] >= 1:
         raise GearInputError(f"{name}: phase", f"{phase[0]:.4g} ... {phase[-1]:.4g}",
                              "must cover one mesh cycle: start at 0, end just below 1")
-    u, k = static_analysis_to_curve(phase, data["ste_m"], loads, source=name)
+    offsets = [_pair_index(name)(c) for c in pair_cols]
+    u, k = static_analysis_to_curve(phase, data["ste_m"], loads, source=name, offsets=offsets)
     return PairCurve(pair, u, k, source=name)
 
 
 def _pair_index(name):
     def key(col):
+        if col == "pair_next_load_n":
+            return -1
         stem = col.removeprefix("pair").removesuffix("_load_n")
         if not col.endswith("_load_n") or not stem.isdigit():
-            raise GearInputError(f"{name}: columns", col, "pair columns are named pairN_load_n")
+            raise GearInputError(f"{name}: columns", col,
+                                 "pair columns are named pairN_load_n or pair_next_load_n")
         return int(stem)
     return key
