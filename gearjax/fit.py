@@ -226,8 +226,8 @@ def fit(
     damping_ratio: float = 0.05,
     stiffness_scale: float = 1.0,
     samples_per_cycle: int = 256,
-    rtol: float = 1e-10,
-    atol: float = 1e-12,
+    rtol: float = 1e-8,
+    atol: float = 1e-10,
     max_steps: int = 200,
 ) -> FitResult:
     """Fit ``fit`` (a subset of ``mu``, ``damping_ratio``, ``stiffness_scale``) to ``traces``.
