@@ -156,6 +156,8 @@ def _cmd_stiffness(args) -> None:
     ltca = model.base if hasattr(model, "base") and isinstance(model.base, LoadedContact) else model
     if isinstance(ltca, LoadedContact):
         ste, loads = (np.asarray(x) for x in eqx.filter_jit(type(ltca).solve)(ltca, phase))
+        if ltca is not model:  # scaled: the STE the scaled stiffness gives, k_j = N_j / ste
+            ste = ste / float(model.factor)
         columns["ste_m"] = ste
         columns.update({f"{lab}_load_n": loads[:, i] for i, lab in enumerate(labels)})
     if args.out:

@@ -215,11 +215,10 @@ def test_ltca_loads_sum_and_continuity(pair, pf, ltca):
 def test_corner_gap_is_distance_to_flank(pair):
     """The corner gap against a brute-force minimum distance to the rigid pinion involute."""
     rb1, rb2 = (float(r) for r in pair.base_radii)
-    ra2 = float(pair.tip_radii[1])
     a, phi = float(pair.center_distance), float(pair.operating_pressure_angle)
     s_a = float(pair.s_A)
     for delta in (1e-4, 5e-4, 1e-3):
-        gap = float(corner_gap(delta, rb1, rb2, ra2, a, phi, s_a))
+        gap = float(corner_gap(delta, rb1, rb2, a, phi, s_a))
         # corner position: rotate A about the gear centre by delta / rb2 (counterclockwise)
         n = np.array([math.sin(phi), math.cos(phi)])
         d = np.array([-math.cos(phi), math.sin(phi)])

@@ -57,13 +57,14 @@ def no_relief(pair: GearPair, which: int) -> TipRelief:
     return TipRelief(amount=jnp.asarray(0.0), start_radius=pair.tip_radii[which], exponent=1)
 
 
-def corner_gap(delta, flank_base, corner_base, corner_tip, center_distance, phi_w, s_entry):
+def corner_gap(delta, flank_base, corner_base, center_distance, phi_w, s_entry):
     """Normal gap (m) between a tip corner and the mating involute flank, ``delta`` (m) of roll
     along the line of action before the corner reaches its end of the path of contact.
 
     Canonical frame: the flank gear at the origin, the corner gear at ``(0, a)``; the line of
     action leaves the flank gear's tangent point ``T = r_bf (sin phi_w, cos phi_w)`` along
-    ``(-cos phi_w, sin phi_w)``; the corner touches it at ``T + s_entry d`` when ``delta = 0``.
+    ``(-cos phi_w, sin phi_w)``; the corner touches it at ``T + s_entry d`` when ``delta = 0``
+    (so it lies on the corner gear's tip circle).
     For entry (at A) the flank gear is the pinion; for exit (at D), by symmetry of the rolling
     motion reversed, the flank gear is the gear and ``s_entry = T1T2 - s_D``.
     """
@@ -82,7 +83,6 @@ def corner_gap(delta, flank_base, corner_base, corner_tip, center_distance, phi_
     psi_t = jnp.arctan2(n[1], n[0])
     alpha_q = jnp.arccos(jnp.clip(flank_base / rho, -1.0, 1.0))
     ell_q = flank_base * (psi_q + involute(alpha_q) - psi_t)
-    del corner_tip  # the corner sits on the tip circle by construction of s_entry
     return ell_q - (s_entry - delta)
 
 
@@ -155,12 +155,11 @@ class LoadedContact(StiffnessModel):
         s = p.s_A + u * p.base_pitch
         relief = _relief_gap(p, self.relief, jnp.clip(s, p.s_A, p.s_D))
         rb1, rb2 = p.base_radii
-        ra1, ra2 = p.tip_radii
         phi_w = p.operating_pressure_angle
         before = jnp.maximum(-u, 0.0) * p.base_pitch
         after = jnp.maximum(u - p.contact_ratio, 0.0) * p.base_pitch
-        g_entry = corner_gap(before, rb1, rb2, ra2, p.center_distance, phi_w, p.s_A)
-        g_exit = corner_gap(after, rb2, rb1, ra1, p.center_distance, phi_w,
+        g_entry = corner_gap(before, rb1, rb2, p.center_distance, phi_w, p.s_A)
+        g_exit = corner_gap(after, rb2, rb1, p.center_distance, phi_w,
                             p.line_of_action_length - p.s_D)
         corner = jnp.where(u < 0, g_entry, jnp.where(u > p.contact_ratio, g_exit, 0.0))
         outside = (u < -EXTENSION) | (u > p.contact_ratio + EXTENSION)
