@@ -92,7 +92,9 @@ def frequency_map(ds, mu, ax=None, vmin=None, vmax=None):
     ax.set_ylabel("frequency (kHz)")
     ax.set_title(f"frequency vs rpm, mu = {mu:g}")
     if "natural_frequency_hz" in ds.attrs:
-        ax.axhline(ds.attrs["natural_frequency_hz"] / 1e3, color="w", lw=0.8, ls="--")
+        ax.axhline(ds.attrs["natural_frequency_hz"] / 1e3, color="red", lw=0.8, ls="--",
+                   label="natural frequency")
+        ax.legend(loc="upper left", fontsize=8)
     return ax
 
 
