@@ -480,6 +480,9 @@ def main(argv: list[str] | None = None) -> int:
     except (UnstableError, SolverError) as err:
         print(f"gearjax: {type(err).__name__}: {err}", file=sys.stderr)
         return 3
+    except BrokenPipeError:  # output piped into e.g. `head`: not an error of ours
+        sys.stderr.close()
+        return 0
     return 0
 
 

@@ -280,7 +280,7 @@ def test_static_analysis_table_round_trip(tmp_path, ltca):
     ("cycle,stiffness_n_per_m\n0,1e8\n0.5,-1e8\n1,1e8\n1.5,1e8\n", "negative"),
     ("cycle,stiffness_n_per_m\n0,1e8\n0.5,1e8\n0.5,1e8\n1.5,1e8\n", "does not increase"),
     ("cycle,k\n0,1e8\n0.5,1e8\n1,1e8\n1.5,1e8\n", "expected columns"),
-    ("cycle,stiffness_n_per_m\n0,1e8\n0.5,1e8\n1,1e8\n1.2,1e8\n", "cover the engagement"),
+    ("cycle,stiffness_n_per_m\n0,1e8\n0.5,1e8\n1,1e8\n1.4,1e8\n", "cover the engagement"),
     ("cycle,stiffness_n_per_m\n0,1e8\n0.5,abc\n1,1e8\n1.5,1e8\n", "not a number"),
     ("cycle,stiffness_n_per_m\n0,1e8\n", "at least 4 rows"),
 ])
@@ -327,6 +327,17 @@ def test_stiffness_is_differentiable(pair):
     fd = (mean_k(b + h) - mean_k(b - h)) / (2 * h)
     assert float(g) == pytest.approx(float(fd), rel=1e-5)
     assert float(g) > 0
+
+
+def test_short_table_is_held_to_the_geometric_contact(tmp_path, pair):
+    eps = float(pair.contact_ratio)
+    path = tmp_path / "k.csv"
+    path.write_text("cycle,stiffness_n_per_m\n0,3e8\n0.5,4e8\n1,4e8\n1.43,3e8\n")
+    assert eps - 1.43 < 0.02
+    table = load_pair_curve(pair, path)
+    k = np.asarray(evaluate(table, jnp.asarray([eps - 1 - 1e-4])))  # pair 1 just before exit
+    assert k[0, 1] == pytest.approx(3e8, rel=1e-9)
+    assert table.jump_phases()[1] == pytest.approx(eps % 1)
 
 
 def test_pair_curve_slots(pair):

@@ -28,7 +28,7 @@ from ..errors import GearInputError
 from ..geometry import GearPair
 from ._model import StiffnessModel
 
-_COVER_TOL = 1e-3  # mesh cycles a table may fall short of the engagement's ends
+_COVER_TOL = 0.02  # mesh cycles a table may fall short of the engagement's ends (held there)
 
 
 class PairCurve(StiffnessModel):
@@ -41,7 +41,10 @@ class PairCurve(StiffnessModel):
     slots: tuple[int, ...] = eqx.field(static=True)
     _ends: tuple[float, float] = eqx.field(static=True)
 
-    def __init__(self, pair: GearPair, knots: ArrayLike, values: ArrayLike, source="table"):
+    def __init__(self, pair: GearPair, knots: ArrayLike, values: ArrayLike, source="table",
+                 contact: tuple[float, float] | None = None):
+        """``contact``: the roll range in contact (default the knots' range); outside the
+        knots but inside it the end values are held."""
         knots = np.asarray(knots, dtype=float)
         values = np.asarray(values, dtype=float)
         _check_samples(knots, values, source, "cycle", "stiffness_n_per_m")
@@ -50,15 +53,14 @@ class PairCurve(StiffnessModel):
         self.values = jnp.asarray(values)
         self.spline = interpax.CubicSpline(self.knots, self.values, bc_type="not-a-knot",
                                            extrapolate=True)
-        lo, hi = float(knots[0]), float(knots[-1])
-        self._ends = (lo, hi)
+        lo, hi = (float(knots[0]), float(knots[-1])) if contact is None else contact
+        self._ends = (float(lo), float(hi))
         self.slots = tuple(range(int(np.floor(lo)), int(np.ceil(hi - 1e-12))))
 
     def curve(self, u: ArrayLike) -> Array:
         """Spline value at roll ``u`` (N/m), not masked to the table's range."""
         u = jnp.asarray(u)
-        lo, hi = self._ends
-        return self.spline(jnp.clip(u, lo, hi).ravel()).reshape(u.shape)
+        return self.spline(jnp.clip(u, self.knots[0], self.knots[-1]).ravel()).reshape(u.shape)
 
     def pair_stiffness(self, tau):
         u = self.slot_roll(tau)
@@ -121,7 +123,8 @@ def _read_columns(path: str | Path, required: list[str], prefix_optional: str | 
 
 
 def load_pair_curve(pair: GearPair, path: str | Path) -> PairCurve:
-    """Read a ``cycle,stiffness_n_per_m`` CSV; it must cover the engagement ``[0, eps]``."""
+    """Read a ``cycle,stiffness_n_per_m`` CSV; it must cover the engagement ``[0, eps]`` to
+    within 0.02 mesh cycles (the end values are held over the rest)."""
     data = _read_columns(path, ["cycle", "stiffness_n_per_m"])
     x, y = data["cycle"], data["stiffness_n_per_m"]
     name = Path(path).name
@@ -130,7 +133,9 @@ def load_pair_curve(pair: GearPair, path: str | Path) -> PairCurve:
     if x[0] > _COVER_TOL or x[-1] < eps - _COVER_TOL:
         raise GearInputError(f"{name}: cycle", f"{x[0]:.4g} ... {x[-1]:.4g}",
                              f"must cover the engagement 0 ... {eps:.4f} mesh cycles")
-    return PairCurve(pair, x, y, source=name)
+    # the geometry says when the pair is in contact: a table a little short of it is held at
+    # its end values; one that reaches beyond it (FE with extended contact) is followed
+    return PairCurve(pair, x, y, source=name, contact=(min(x[0], 0.0), max(x[-1], eps)))
 
 
 def static_analysis_to_curve(phase, ste, loads, source="table", offsets=None):
