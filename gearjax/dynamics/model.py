@@ -23,7 +23,9 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
 from ..errors import GearInputError
@@ -109,8 +111,6 @@ class DTEModel(eqx.Module):
         if self.profile_error is None:
             terms["e"] = terms["de"] = jnp.zeros_like(u)
         else:
-            import jax
-
             e, de = jax.jvp(self.profile_error, (u,), (jnp.ones_like(u),))
             terms["e"], terms["de"] = e, de
         return terms
@@ -124,8 +124,6 @@ class DTEModel(eqx.Module):
 
 def check_operating(op: Operating) -> None:
     """Raise GearInputError for concrete operating values outside the model's range."""
-    import numpy as np
-
     checks = (("speed", op.speed, lambda v: v > 0, "must be greater than zero (rad/s)"),
               ("torque", op.torque, lambda v: v > 0, "must be greater than zero (N m)"),
               ("mu", op.mu, lambda v: v >= 0, "must be >= 0"),
