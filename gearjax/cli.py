@@ -107,8 +107,6 @@ def _build_stiffness(args, pair_file, torque):
 
 
 def _write_csv(path: str, columns: dict) -> None:
-    import numpy as np
-
     names = list(columns)
     data = np.column_stack([np.asarray(columns[n], dtype=float) for n in names])
     try:
@@ -128,13 +126,32 @@ def _save_figure(ax, path: str) -> None:
     plt.close(fig)
 
 
+def _print_summary(summary: dict, as_json: bool) -> None:
+    if as_json:
+        print(json.dumps(summary, indent=2))
+        return
+    width = max(len(k) for k in summary)
+    for key, value in summary.items():
+        print(f"{key:{width}s}  {value}")
+
+
+def _torque(args, pair_file) -> float:
+    """``--torque`` (with units), else the gear file's ``operating.input_torque``."""
+    torque = _quantity("--torque", args.torque, "torque")
+    if torque is None:
+        torque = pair_file.input_torque
+    if torque is None or not torque > 0:
+        raise GearInputError("--torque", args.torque,
+                             "is required (the gear file has no input_torque) and must be > 0")
+    return torque
+
+
 def _slot_labels(model) -> list[str]:
     return [f"pair{j}" if j >= 0 else "pair_next" for j in model.slots]
 
 
 def _cmd_stiffness(args) -> None:
     import equinox as eqx
-    import numpy as np
 
     from .stiffness import evaluate, iso6336_stiffness, mean_stiffness
     from .stiffness.ltca import LoadedContact
@@ -181,16 +198,10 @@ def _cmd_stiffness(args) -> None:
         "jump_phases": [float(p) for p in model.jump_phases()],
         "slots": labels,
     }
-    if args.json:
-        print(json.dumps(summary, indent=2))
-    else:
-        for key, value in summary.items():
-            print(f"{key:32s} {value}")
+    _print_summary(summary, args.json)
 
 
 def _cmd_simulate(args) -> None:
-    import numpy as np
-
     from .dynamics import (
         DTEModel,
         Operating,
@@ -203,11 +214,7 @@ def _cmd_simulate(args) -> None:
     from .dynamics.post import dte_statistics
 
     pair_file = _load(args)
-    torque = _quantity("--torque", args.torque, "torque")
-    if torque is None:
-        torque = pair_file.input_torque
-    if torque is None:
-        raise GearInputError("--torque", None, "is required (the gear file has no input_torque)")
+    torque = _torque(args, pair_file)
     op = Operating(rpm(_number("--speed-rpm", args.speed_rpm, low=1e-9)), torque,
                    _number("--mu", args.mu), _number("--damping-ratio", args.damping_ratio))
     model = DTEModel(_build_stiffness(args, pair_file, torque),
@@ -256,11 +263,7 @@ def _cmd_simulate(args) -> None:
         ax.set_title(f"{model.pair.name}: {args.speed_rpm} rpm, mu = {float(op.mu):g}, "
                      f"zeta = {float(op.zeta):g}")
         _save_figure(ax, args.plot)
-    if args.json:
-        print(json.dumps(summary, indent=2))
-    else:
-        for key, value in summary.items():
-            print(f"{key:26s} {value}")
+    _print_summary(summary, args.json)
 
 
 def _cmd_sweep(args) -> None:
@@ -314,11 +317,7 @@ def _cmd_fit(args) -> None:
     from .study import parse_list
 
     pair_file = _load(args)
-    torque = _quantity("--torque", args.torque, "torque")
-    if torque is None:
-        torque = pair_file.input_torque
-    if torque is None or not torque > 0:
-        raise GearInputError("--torque", args.torque, "is required and must be > 0")
+    torque = _torque(args, pair_file)
     speeds = parse_list("--speed-rpm", args.speed_rpm)
     if len(speeds) != len(args.trace):
         raise GearInputError("--speed-rpm", args.speed_rpm,

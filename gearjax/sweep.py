@@ -23,7 +23,7 @@ import xarray as xr
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
 from .dynamics.model import DTEModel, Operating, check_operating
-from .dynamics.periodic import cycle_coefficients, make_grid, steady_state
+from .dynamics.periodic import coefficients_jit, make_grid, steady_state
 from .dynamics.post import order_amplitudes
 from .errors import GearInputError
 from .geometry import geometry_summary
@@ -43,9 +43,6 @@ def _batch(model: DTEModel, coef, speed, torque, mu, zeta, orders: int):
         "floquet_multiplier_abs": jnp.abs(ss.multipliers),
         "stable": ss.stable,
     }
-
-
-_coefficients = eqx.filter_jit(cycle_coefficients)
 
 
 def _sharded(values: np.ndarray, sharding) -> jax.Array:
@@ -116,7 +113,7 @@ def sweep(
         m = model(float(t)) if callable(model) and not isinstance(model, DTEModel) else model
         models.append(m)
         grid = make_grid(m, omega, samples_per_cycle, substeps)
-        coef = _coefficients(m, grid)
+        coef = coefficients_jit(m, grid)
         per_torque: dict[str, list[np.ndarray]] = {}
         for c in range(n_chunks):
             sl = slice(c * chunk, (c + 1) * chunk)

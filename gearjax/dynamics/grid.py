@@ -15,6 +15,8 @@ import equinox as eqx
 import numpy as np
 from jaxtyping import Array, Float
 
+from ..stiffness._model import smooth_pieces
+
 PIECES = 16  # the coefficients are interpolated on pieces at most 1/PIECES cycle long
 _SNAP = 1e-10  # a jump closer than this to an output point is taken to lie on it
 
@@ -77,9 +79,7 @@ def build_grid(jumps, samples_per_cycle: int, substeps: int) -> PhaseGrid:
         starts[k], widths[k] = row_s, row_h
     offset = 0.5 - math.sqrt(3) / 6
     gauss = np.stack([starts + offset * widths, starts + (1 - offset) * widths])
-    pieces = set(np.linspace(0.0, 1.0, PIECES + 1).tolist()) | set(jumps)
-    pieces = np.array(sorted(pieces))
-    pieces = pieces[np.concatenate([[True], np.diff(pieces) > _SNAP])]
+    pieces = smooth_pieces(jumps, PIECES, _SNAP)
     lo, hi = pieces[:-1], pieces[1:]
     idx = np.clip(np.searchsorted(pieces, gauss, side="right") - 1, 0, lo.size - 1)
     x = (2 * gauss - (lo + hi)[idx]) / (hi - lo)[idx]

@@ -18,7 +18,7 @@ import numpy as np
 from jaxtyping import Array
 
 from ..errors import GearInputError
-from .model import DTEModel, Operating, check_operating
+from .model import DTEModel, Operating, check_operating, equation_coefficients, slot_sums
 
 
 class SolverError(RuntimeError):
@@ -38,17 +38,10 @@ class MarchResult(eqx.Module):
 def _vector_field(model: DTEModel):
     def field(tau, y, args):
         r, mu, zeta, inv_xs = args
-        t = model.slot_terms(tau)
-        kap, sb = t["kappa"], t["sigma_beta"]
-        f = 1 - mu * sb
-        b = jnp.sum(f * kap)
-        a = jnp.sum(kap) if model.friction_on_elastic_only else b
-        g = 1.0 if model.friction_on_elastic_only else f
-        p = jnp.sum(f * kap * t["e"]) * inv_xs
-        q = jnp.sum(g * kap * t["de"]) * inv_xs
+        alpha, gamma, forcing = equation_coefficients(
+            slot_sums(model, tau), r, mu, zeta, inv_xs, model.friction_on_elastic_only)
         xi, dxi = y
-        ddxi = r**2 * (1 + p - b * xi) + 2 * zeta * r * (q - a * dxi)
-        return jnp.stack([dxi, ddxi])
+        return jnp.stack([dxi, alpha * xi + gamma * dxi + forcing])
 
     return field
 

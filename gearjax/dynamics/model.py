@@ -136,3 +136,31 @@ def check_operating(op: Operating) -> None:
         bad = ~(np.isfinite(arr) & ok(arr))
         if bad.any():
             raise GearInputError(name, float(arr[bad][0]) if arr.ndim else float(arr), allowed)
+
+
+def slot_sums(model: DTEModel, tau: ArrayLike) -> tuple[Array, ...]:
+    """Sums over slots at ``tau``: ``(b0, b1, p0, p1, q0, q1)``.
+
+    ``b0 = sum kappa_j``, ``b1 = sum sigma_j beta_j kappa_j``; ``p0, p1`` the same sums
+    weighted by the profile error ``e_j`` (m), ``q0, q1`` by ``de_j/dtau`` (m per cycle).
+    Together with mu they give every coefficient of the equation.
+    """
+    t = model.slot_terms(tau)
+    kap, sb, e, de = t["kappa"], t["sigma_beta"], t["e"], t["de"]
+    return tuple(x.sum(-1) for x in (kap, sb * kap, kap * e, sb * kap * e, kap * de,
+                                     sb * kap * de))
+
+
+def equation_coefficients(sums, r, mu, zeta, inv_xs, elastic_only: bool):
+    """``(alpha, gamma, phi)`` of ``xi'' = alpha xi + gamma xi' + phi`` from :func:`slot_sums`.
+
+    ``alpha = -r^2 b``, ``gamma = -2 zeta r a``, ``phi = r^2 (1 + p) + 2 zeta r q`` with
+    ``b = b0 - mu b1``, ``a = b`` (or ``b0``, Eq. 9 variant), ``p = (p0 - mu p1) / x_s``,
+    ``q = (q0 - mu q1) / x_s`` (or ``q0 / x_s``); ``inv_xs = 1 / x_s``.
+    """
+    b0, b1, p0, p1, q0, q1 = sums
+    b = b0 - mu * b1
+    a = b0 if elastic_only else b
+    qd = q0 if elastic_only else q0 - mu * q1
+    forcing = r**2 * (1 + inv_xs * (p0 - mu * p1)) + 2 * zeta * r * inv_xs * qd
+    return -(r**2) * b, -2 * zeta * r * a, forcing

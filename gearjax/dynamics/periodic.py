@@ -26,7 +26,7 @@ from jaxtyping import Array, Bool, Complex, Float
 
 from ..errors import GearInputError
 from .grid import PhaseGrid, build_grid, min_substeps
-from .model import DTEModel, Operating, check_operating
+from .model import DTEModel, Operating, check_operating, equation_coefficients, slot_sums
 
 RH_MAX = 0.05
 """Largest ``r h`` (substep times frequency ratio) the automatic substep count allows."""
@@ -36,11 +36,8 @@ _STABLE_TOL = 1e-9  # |lambda| above 1 + this is unstable (zeta = 0 gives |lambd
 
 
 class CycleCoefficients(eqx.Module):
-    """Sums over slots at the Gauss points (shape ``(2, M, q)``), independent of speed.
-
-    ``b0 = sum kappa_j``, ``b1 = sum sigma_j beta_j kappa_j``; ``p0, p1`` the same sums weighted
-    by the profile error ``e_j`` (m), ``q0, q1`` by ``de_j/dtau`` (m per cycle).
-    """
+    """:func:`~gearjax.dynamics.model.slot_sums` at the Gauss points (shape ``(2, M, q)``),
+    independent of speed, friction and damping."""
 
     grid: PhaseGrid
     b0: Array
@@ -49,16 +46,6 @@ class CycleCoefficients(eqx.Module):
     p1: Array
     q0: Array
     q1: Array
-
-
-_TERMS = ("b0", "b1", "p0", "p1", "q0", "q1")
-
-
-def _slot_sums(model: DTEModel, tau) -> tuple[Array, ...]:
-    t = model.slot_terms(tau)
-    kap, sb, e, de = t["kappa"], t["sigma_beta"], t["e"], t["de"]
-    return tuple(x.sum(-1) for x in (kap, sb * kap, kap * e, sb * kap * e, kap * de,
-                                     sb * kap * de))
 
 
 def cycle_coefficients(model: DTEModel, grid: PhaseGrid, degree: int | None = 16
@@ -72,13 +59,13 @@ def cycle_coefficients(model: DTEModel, grid: PhaseGrid, degree: int | None = 16
     ``degree=None`` evaluates the model at every Gauss point.
     """
     if degree is None:
-        return CycleCoefficients(grid, *_slot_sums(model, grid.gauss))
+        return CycleCoefficients(grid, *slot_sums(model, grid.gauss))
     breaks = jnp.asarray(grid.pieces)
     lo, hi = breaks[:-1], breaks[1:]
     n = degree + 1
     x_nodes = np.cos(np.pi * (np.arange(n) + 0.5) / n)  # Chebyshev points of the first kind
     nodes = 0.5 * (hi - lo)[:, None] * x_nodes + 0.5 * (hi + lo)[:, None]  # (S, n)
-    sums = _slot_sums(model, nodes)
+    sums = slot_sums(model, nodes)
     # coefficients: c_k = (2 - [k == 0]) / n * sum_i f(x_i) T_k(x_i)
     t_mat = np.cos(np.outer(np.arange(n), np.pi * (np.arange(n) + 0.5) / n)) * 2 / n
     t_mat[0] /= 2
@@ -149,22 +136,14 @@ def _magnus_step(h, c1, c2):
             half * (f1 + f2) + k * (g2 * f1 - g1 * f2))
 
 
-def cycle_map(coef: CycleCoefficients, r, mu, zeta, inv_xs, elastic_only: bool):
+def cycle_map(h, c1, c2):
     """Affine maps from phase 0 to each output phase ``(k+1)/M`` (six arrays of shape (M,)).
 
     Args:
-        r: frequency ratio ``omega_n t_c``; mu, zeta: friction and damping;
-        inv_xs: ``1 / x_s`` (1/m), scales the profile-error terms.
+        h: substep widths (M, q); c1, c2: :func:`equation_coefficients` at the two Gauss
+            points of every substep.
     """
-    def coefficients(i):
-        b = coef.b0[i] - mu * coef.b1[i]
-        a = coef.b0[i] if elastic_only else b
-        qd = coef.q0[i] if elastic_only else coef.q0[i] - mu * coef.q1[i]
-        forcing = r**2 * (1 + inv_xs * (coef.p0[i] - mu * coef.p1[i])) + 2 * zeta * r * inv_xs * qd
-        return -(r**2) * b, -2 * zeta * r * a, forcing
-
-    c1, c2 = coefficients(0), coefficients(1)
-    steps = _expm_taylor(_magnus_step(coef.grid.h, c1, c2))  # six (M, q) arrays
+    steps = _expm_taylor(_magnus_step(h, c1, c2))  # six (M, q) arrays
 
     def interval(carry, step_row):
         def substep(p, e):
@@ -222,10 +201,11 @@ def steady_state(model: DTEModel, op: Operating, coef: CycleCoefficients) -> Ste
     """Normalised periodic steady state for one (scalar) operating point; jittable."""
     r = model.frequency_ratio(op.speed)
     inv_xs = 1.0 / model.static_deflection(op.torque)
-    maps = cycle_map(coef, r, op.mu, op.zeta, inv_xs, model.friction_on_elastic_only)
-    b = coef.b0 - op.mu * coef.b1
-    a = coef.b0 if model.friction_on_elastic_only else b
-    damping_integral = 2 * op.zeta * r * jnp.sum(0.5 * coef.grid.h * (a[0] + a[1]))
+    sums = (coef.b0, coef.b1, coef.p0, coef.p1, coef.q0, coef.q1)
+    c1, c2 = (equation_coefficients(tuple(x[i] for x in sums), r, op.mu, op.zeta, inv_xs,
+                                    model.friction_on_elastic_only) for i in (0, 1))
+    maps = cycle_map(coef.grid.h, c1, c2)
+    damping_integral = -jnp.sum(0.5 * coef.grid.h * (c1[1] + c2[1]))  # int 2 zeta r a dtau
     return _steady_from_maps(maps, damping_integral)
 
 
@@ -268,7 +248,7 @@ def periodic_response(model: DTEModel, op: Operating, samples_per_cycle: int = 2
     check_operating(op)
     if grid is None:
         grid = make_grid(model, op.speed, samples_per_cycle, substeps)
-    coef = _coefficients_jit(model, grid)
+    coef = coefficients_jit(model, grid)
     ss = _solve_jit(model, op, coef)
     if not bool(ss.stable) and not allow_unstable:
         mags = np.abs(np.asarray(ss.multipliers))
@@ -278,9 +258,8 @@ def periodic_response(model: DTEModel, op: Operating, samples_per_cycle: int = 2
     return to_physical(model, op, grid, ss)
 
 
-@eqx.filter_jit
-def _coefficients_jit(model, grid):
-    return cycle_coefficients(model, grid)
+coefficients_jit = eqx.filter_jit(cycle_coefficients)
+""":func:`cycle_coefficients`, compiled (shared by single solves and sweeps)."""
 
 
 @eqx.filter_jit

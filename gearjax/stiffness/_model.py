@@ -80,13 +80,17 @@ def segment_nodes(breaks: ArrayLike, order: int) -> tuple[np.ndarray, np.ndarray
     return nodes.ravel(), (0.5 * (hi - lo) * w).ravel()
 
 
+def smooth_pieces(jumps, pieces: int = 16, tol: float = 1e-12) -> np.ndarray:
+    """Sorted phases in [0, 1]: the jumps and ``pieces`` equal parts, closer ones merged."""
+    breaks = np.array(sorted(set(np.linspace(0.0, 1.0, pieces + 1).tolist())
+                             | {float(j) for j in jumps}))
+    return breaks[np.concatenate([[True], np.diff(breaks) > tol])]
+
+
 def cycle_breaks(model: StiffnessModel, pieces: int = 16, extra=()) -> np.ndarray:
     """Sorted phases in [0, 1] that split one cycle into smooth pieces of the model."""
-    jumps = {round(float(p) % 1.0, 15) for p in (*model.jump_phases(), *extra)}
-    base = set(np.linspace(0.0, 1.0, pieces + 1).tolist())
-    breaks = np.array(sorted(jumps | base))
-    keep = np.concatenate([[True], np.diff(breaks) > 1e-12])
-    return breaks[keep]
+    return smooth_pieces({round(float(p) % 1.0, 15) for p in (*model.jump_phases(), *extra)},
+                         pieces)
 
 
 def mean_stiffness(model: StiffnessModel, order: int = 12) -> Array:
