@@ -20,7 +20,28 @@ class GearInputError(ValueError):
         self.key = key
         self.value = value
         self.allowed = allowed
-        super().__init__(f"{key} = {value!r}: {allowed}")
+        shown = "" if value is None else f" = {show_value(value)}"
+        super().__init__(f"{key}{shown}: {allowed}")
+
+
+def show_value(value: object, limit: int = 60) -> str:
+    """A value as the user typed it: strings quoted, numpy scalars as plain numbers, long
+    values cut to ``limit`` characters."""
+    if hasattr(value, "item") and getattr(value, "ndim", 1) == 0:  # numpy / jax scalar
+        value = value.item()
+    text = repr(value) if isinstance(value, str) else str(value)
+    return text if len(text) <= limit else f"{text[:limit - 5]}...{text[-2:]}"
+
+
+class OutputError(RuntimeError):
+    """A result could not be written (full disk, no permission): exit status 1 in the CLI.
+
+    Nothing partial is left behind: outputs are written to a temporary file first.
+    """
+
+    def __init__(self, path: object, reason: str):
+        self.path = str(path)
+        super().__init__(f"cannot write {self.path}: {reason}")
 
 
 class GeometryError(GearInputError):

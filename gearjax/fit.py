@@ -17,7 +17,6 @@ relative standard error exceeds 1: that parameter is not identifiable from the d
 
 from __future__ import annotations
 
-import csv
 import math
 import warnings
 from dataclasses import dataclass, field
@@ -36,6 +35,9 @@ from .errors import GearInputError
 from .stiffness import Scaled
 
 PARAMETERS = ("mu", "damping_ratio", "stiffness_scale")
+
+MIN_DTE_PTP = 1e-12
+"""Smallest peak-to-peak DTE of a trace (m): a picometre is below any encoder's resolution."""
 
 
 class IdentifiabilityWarning(UserWarning):
@@ -77,30 +79,30 @@ def check_trace(time_s, dte_m, name: str = "trace", min_cycles: float = 1.0,
                              "the DTE must be in metres (e.g. 1.2e-5, not 12 um)")
     if np.ptp(d) == 0:
         raise GearInputError(f"{name}: dte_m", float(d[0]), "is constant: nothing to fit")
-    if mesh_period is not None and np.ptp(t) < min_cycles * mesh_period:
+    if np.ptp(d) < MIN_DTE_PTP:
+        raise GearInputError(f"{name}: dte_m", float(np.ptp(d)), f"peak-to-peak below "
+                             f"{MIN_DTE_PTP:g} m: no measurement resolves that; the DTE must be "
+                             "in metres")
+    span = np.ptp(t) + float(np.median(np.diff(t)))  # a periodic record of one cycle counts
+    if mesh_period is not None and span < min_cycles * mesh_period * (1 - 1e-6):
         raise GearInputError(f"{name}: time_s", f"{np.ptp(t):.4g} s", f"covers less than "
                              f"{min_cycles:g} mesh cycle(s) of {mesh_period:.4g} s")
     return t, d
 
 
 def load_trace_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
-    """Read ``time_s,dte_m`` columns (header required, ``#`` comments allowed)."""
-    path = Path(path)
-    try:
-        with path.open(newline="") as fh:
-            rows = [r for r in csv.reader(line for line in fh if not line.startswith("#")) if r]
-    except OSError as err:
-        raise GearInputError("--trace", str(path), f"cannot be read ({err.strerror})") from None
-    if not rows or [h.strip() for h in rows[0]] != ["time_s", "dte_m"]:
-        raise GearInputError(f"{path.name}: columns", ",".join(rows[0]) if rows else "",
-                             "expected exactly the columns time_s,dte_m")
-    try:
-        data = np.array([[float(x) for x in r] for r in rows[1:]])
-    except ValueError as err:
-        raise GearInputError(path.name, str(err), "every value must be a number") from None
-    if data.ndim != 2 or data.shape[1] != 2:
-        raise GearInputError(path.name, data.shape, "needs two values per row")
-    return check_trace(data[:, 0], data[:, 1], name=path.name)
+    """Read the ``time_s`` and ``dte_m`` columns of a CSV (header required; other columns,
+    ``#`` comments, blank lines, a byte-order mark and CRLF line ends are accepted, so the CSV
+    that ``gearjax simulate --out`` writes reads back)."""
+    from .reading import numeric_columns, read_table
+
+    header, rows = read_table(path, "--trace")
+    missing = [c for c in ("time_s", "dte_m") if c not in header]
+    if missing:
+        raise GearInputError(f"{Path(path).name}: columns", ",".join(header)[:80],
+                             "needs the columns time_s and dte_m (others are ignored)")
+    data = numeric_columns(path, header, rows, ["time_s", "dte_m"])
+    return check_trace(data["time_s"], data["dte_m"], name=Path(path).name)
 
 
 def trace_from_dataarray(da, time_dim: str = "time_s") -> tuple[np.ndarray, np.ndarray]:
@@ -126,9 +128,11 @@ class FitResult:
     fitted: tuple[str, ...]
     warnings: list[str] = field(default_factory=list)
     model_traces: list[np.ndarray] = field(default_factory=list)
+    reason: str = ""  # why it is not converged ("" when it is)
 
     def as_dict(self) -> dict:
-        out = {"converged": self.converged, "iterations": self.iterations,
+        out = {"converged": self.converged, "reason": self.reason,
+               "iterations": self.iterations,
                "rms_residual_m": self.rms_residual_m, "phases": self.phases,
                "offsets_m": self.offsets_m, "warnings": self.warnings}
         for name in PARAMETERS:
@@ -259,7 +263,8 @@ def fit(
         tc = float(model.pair.mesh_period(tr.speed))
         t, d = check_trace(tr.time_s, tr.dte_m, tr.name, 1.0, tc)
         checked.append((t, d, tc))
-    grid = make_grid(model, np.asarray([tr.speed for tr in traces]), samples_per_cycle)
+    grid = make_grid(model, np.asarray([tr.speed for tr in traces]), samples_per_cycle,
+                     mu=max(mu, 0.2), zeta=max(damping_ratio, 0.1))
     problem = _Problem(
         base=model.stiffness, base_mean=model.mean_stiffness, grid=grid,
         speeds=jnp.asarray([tr.speed for tr in traces], dtype=float),
@@ -331,11 +336,22 @@ def fit(
     for w in warns:
         warnings.warn(w, IdentifiabilityWarning, stacklevel=2)
     model_traces = [np.asarray(x) for x in _model_traces(problem, p_hat, phases, offsets)]
+    rms = float(np.sqrt(np.mean(np.concatenate(
+        [(mt - c[1]) ** 2 for mt, c in zip(model_traces, checked, strict=True)]))))
+    # the residual of the best constant per trace: a fit must explain more than that
+    spread = float(np.sqrt(np.mean(np.concatenate([(c[1] - c[1].mean()) ** 2
+                                                    for c in checked]))))
+    reason = "" if converged else f"the optimiser stopped: {sol.result}"
+    finite = all(math.isfinite(v) for v in (*est.values(), *std.values(), rms))
+    if not finite:
+        converged, reason = False, "non-finite estimates or residual"
+    elif not rms < spread:
+        converged = False
+        reason = (f"the rms residual {rms:.4g} m is not smaller than the traces' own rms "
+                  f"about their means, {spread:.4g} m: the model does not explain the data")
     return FitResult(
         estimates=est, std_errors=std, phases=[float(x) % 1.0 for x in phases],
-        offsets_m=[float(x) for x in offsets],
-        rms_residual_m=float(np.sqrt(np.mean(np.concatenate(
-            [(np.asarray(mt) - c[1]) ** 2 for mt, c in zip(model_traces, checked, strict=True)
-             ])))),
+        offsets_m=[float(x) for x in offsets], rms_residual_m=rms,
         iterations=iterations, converged=converged, covariance=cov[
-            :len(fit), :len(fit)], fitted=fit, warnings=warns, model_traces=model_traces)
+            :len(fit), :len(fit)], fitted=fit, warnings=warns, model_traces=model_traces,
+        reason=reason)

@@ -26,6 +26,7 @@ import jax.numpy as jnp
 
 from .errors import GearInputError
 from .geometry import GearPair, make_pair
+from .reading import check_length, read_text
 from .units import parse_quantity
 
 _GEAR_KEYS = {
@@ -86,15 +87,40 @@ def load_preset(name: str) -> PairFile:
 def load_pair(path: str | Path) -> PairFile:
     """Load and validate a gear file."""
     path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as err:
-        raise GearInputError("pair file", str(path), f"cannot be read ({err.strerror})") from None
+    text = read_text(path, "--pair")
     try:
         data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as err:
-        raise GearInputError("pair file", str(path), f"is not valid TOML ({err})") from None
-    return parse_pair(data, source=str(path), default_name=path.stem)
+    except (tomllib.TOMLDecodeError, ValueError) as err:  # ValueError: a 5000-digit integer
+        raise GearInputError("--pair", str(path), f"is not valid TOML ({err})") from None
+    try:
+        return parse_pair(data, source=str(path), default_name=path.stem)
+    except GearInputError as err:  # name the file too; the key stays the key
+        err.args = (f"{path.name}: {err}",)
+        raise
+
+
+_RANGES = {
+    "length": (1e-6, 100.0, "m"),
+    "inverse_length": (1e-2, 1e6, "1/m"),
+    "inertia": (1e-15, 1e8, "kg m^2"),
+    "pressure": (1e6, 1e13, "Pa"),
+    "mass": (1e-9, 1e7, "kg"),
+    "density": (10.0, 1e5, "kg/m^3"),
+    "torque": (1e-6, 1e9, "N m"),
+}
+"""Physically sensible magnitudes of gear-file values (SI): from a watch gear to a mill gear.
+Values outside are refused before any work, so a typo cannot ask for terabytes."""
+
+
+def _value(key: str, raw, dimension: str) -> float:
+    """One gear-file value: a number or a quantity string of sensible length and magnitude."""
+    if isinstance(raw, str):
+        check_length(key, raw)
+    value = parse_quantity(key, raw, dimension)
+    lo, hi, unit = _RANGES.get(dimension, (None, None, ""))
+    if lo is not None and value != 0 and not lo <= abs(value) <= hi:
+        raise GearInputError(key, raw, f"is outside the physical range {lo:g} ... {hi:g} {unit}")
+    return value
 
 
 def _section(data: dict, name: str, required: bool = True) -> dict:
@@ -138,22 +164,22 @@ def parse_pair(data: dict, source: str = "", default_name: str = "gear pair") ->
         raise GearInputError("mesh.module", mesh.get("module"),
                              "give exactly one of mesh.module or mesh.diametral_pitch")
     if "module" in mesh:
-        module = parse_quantity("mesh.module", mesh["module"], "length")
+        module = _value("mesh.module", mesh["module"], "length")
     else:
-        pitch = parse_quantity("mesh.diametral_pitch", mesh["diametral_pitch"], "inverse_length")
+        pitch = _value("mesh.diametral_pitch", mesh["diametral_pitch"], "inverse_length")
         if pitch <= 0:
             raise GearInputError("mesh.diametral_pitch", mesh["diametral_pitch"],
                                  "must be greater than zero")
         module = 1.0 / pitch
-    pressure_angle = parse_quantity("mesh.pressure_angle",
+    pressure_angle = _value("mesh.pressure_angle",
                                     _required("mesh", mesh, "pressure_angle"), "angle")
     center_distance = None
     if "center_distance" in mesh:
-        center_distance = parse_quantity("mesh.center_distance", mesh["center_distance"], "length")
+        center_distance = _value("mesh.center_distance", mesh["center_distance"], "length")
 
     backlash_loa = None
     if "backlash" in mesh:
-        backlash_loa = parse_quantity("mesh.backlash", mesh["backlash"], "length")
+        backlash_loa = _value("mesh.backlash", mesh["backlash"], "length")
         if not backlash_loa >= 0:
             raise GearInputError("mesh.backlash", mesh["backlash"], "must be >= 0 (normal "
                                  "backlash along the line of action)")
@@ -165,28 +191,33 @@ def parse_pair(data: dict, source: str = "", default_name: str = "gear pair") ->
         values = {}
         for key, dim in _GEAR_KEYS.items():
             raw = _required(label, section, key)
-            values[key] = raw if dim is None else parse_quantity(f"{label}.{key}", raw, dim)
+            if dim is None and (isinstance(raw, bool) or not isinstance(raw, (int, float, str))):
+                raise GearInputError(f"{label}.{key}", raw, "must be a whole number, e.g. 25")
+            values[key] = raw if dim is None else _value(f"{label}.{key}", raw, dim)
         for key, dim in _GEAR_OPTIONAL.items():
             if key in section and dim is not None:
-                values[key] = parse_quantity(f"{label}.{key}", section[key], dim)
+                values[key] = _value(f"{label}.{key}", section[key], dim)
         values.pop("mass", None)  # informational only: the torsional model uses the inertia
         relief[label] = _relief(label, section, values)
         gears[label] = values
 
     material = _section(data, "material")
     _no_unknown("material", material, {"youngs_modulus", "poisson_ratio", "density"})
-    youngs = parse_quantity("material.youngs_modulus",
+    youngs = _value("material.youngs_modulus",
                             _required("material", material, "youngs_modulus"), "pressure")
-    poisson = parse_quantity("material.poisson_ratio",
+    poisson = _value("material.poisson_ratio",
                              _required("material", material, "poisson_ratio"), "dimensionless")
     if "density" in material:
-        parse_quantity("material.density", material["density"], "density")
+        _value("material.density", material["density"], "density")
 
     operating = _section(data, "operating", required=False)
     _no_unknown("operating", operating, {"input_torque"})
     torque = None
     if "input_torque" in operating:
-        torque = parse_quantity("operating.input_torque", operating["input_torque"], "torque")
+        torque = _value("operating.input_torque", operating["input_torque"], "torque")
+        if not torque > 0:
+            raise GearInputError("operating.input_torque", operating["input_torque"],
+                                 "must be greater than zero (the pinion drives)")
 
     pair = make_pair(
         pinion=gears["pinion"], gear=gears["gear"], module=module, pressure_angle=pressure_angle,
@@ -208,7 +239,7 @@ def _relief(label: str, section: dict, values: dict) -> dict | None:
     amount = values.pop("tip_relief", None)
     start = values.pop("tip_relief_start_diameter", None)
     shape = section.get("tip_relief_shape", "linear")
-    if shape not in _RELIEF_SHAPES:
+    if not isinstance(shape, str) or shape not in _RELIEF_SHAPES:
         raise GearInputError(f"{label}.tip_relief_shape", shape,
                              f"must be one of {', '.join(_RELIEF_SHAPES)}")
     if amount is None and start is None:

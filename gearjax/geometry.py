@@ -1,6 +1,6 @@
 """Involute spur-pair geometry along the line of action (LOA) and the mesh timing.
 
-Conventions (``shared/PHYSICS.md`` section 1): pinion 1 drives gear 2; ``T1``, ``T2`` are the
+Conventions (``docs/physics.md`` section 1): pinion 1 drives gear 2; ``T1``, ``T2`` are the
 tangent points of the LOA on the base circles; ``s`` is the distance from ``T1`` along the LOA.
 Contact starts at ``A`` (gear tip circle) and ends at ``D`` (pinion tip circle). Pair ``j`` sits
 at ``s_j(tau) = s_A + (mod(tau, 1) + j) p_b`` and is in contact while
@@ -205,7 +205,7 @@ class GearPair(eqx.Module):
         return s, self.line_of_action_length - s
 
     def beta(self, s: ArrayLike) -> Array:
-        """Friction lever factor of PHYSICS.md section 4 (dimensionless).
+        """Friction lever factor of docs/physics.md section 4 (dimensionless).
 
         ``beta(s) = (r_b1 x_1 J_2 + r_b2 x_2 J_1) / (J_2 r_b1^2 + J_1 r_b2^2)``; it equals
         ``tan(phi_w)`` at the pitch point.

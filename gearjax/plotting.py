@@ -22,7 +22,9 @@ def stiffness_history(phase, total, pairs=None, labels=None, ax=None, **kw):
     if pairs is not None:
         pairs = np.asarray(pairs)
         for j in range(pairs.shape[-1]):
-            name = labels[j] if labels else f"pair {j}"
+            name = slot_label(phase, pairs[..., j])
+            if labels:
+                name += f" ({labels[j]})"
             ax.plot(phase, pairs[..., j] / 1e6, lw=1, ls="--", label=name)
     ax.set_xlabel("mesh phase t / t_c")
     ax.set_ylabel("stiffness (N/um)")
@@ -30,6 +32,22 @@ def stiffness_history(phase, total, pairs=None, labels=None, ax=None, **kw):
     ax.grid(alpha=0.3)
     ax.legend()
     return ax
+
+
+def slot_label(phase, k) -> str:
+    """A tooth pair named by when it is in contact during the cycle shown."""
+    on = np.asarray(k) > 0
+    phase = np.asarray(phase)
+    if on.all():
+        return "pair in contact all cycle"
+    if not on.any():
+        return "pair out of contact"
+    if on[0] and not on[-1]:
+        return f"pair leaving at phase {phase[np.argmin(on)]:.3g}"
+    if not on[0] and on[-1]:
+        return f"pair entering at phase {phase[np.argmax(on)]:.3g}"
+    start = phase[np.argmax(on)]
+    return f"pair in contact from phase {start:.3g}"
 
 
 def dte_history(x, dte, ax=None, xlabel="mesh phase t / t_c", **kw):
@@ -50,14 +68,19 @@ def _log10(x):
         return np.log10(np.where(x > 0, x, np.nan))
 
 
-def _mark_contact_loss(ax, ds, mu):
+def _mark_contact_loss(ax, ds, mu=None):
+    """Tick the speeds where a flank unloads (any mu when ``mu`` is None) above the axes."""
     if "contact_loss" not in ds:
         return
-    lost = np.asarray(ds["contact_loss"].sel(mu=mu)).astype(bool)
+    lost = ds["contact_loss"] if mu is None else ds["contact_loss"].sel(mu=mu)
+    extra = [d for d in lost.dims if d != "speed_rpm"]
+    lost = np.asarray(lost.any(extra) if extra else lost).astype(bool)
     if lost.any():
         rpm = np.asarray(ds.speed_rpm)
+        label = ("contact loss (free flight)" if "backlash_m" in ds.attrs
+                 else "teeth separate (linear model invalid)")
         ax.plot(rpm[lost], np.full(lost.sum(), ax.get_ylim()[1]), "|", color="red", ms=8,
-                clip_on=False, label="teeth separate (linear model invalid)")
+                clip_on=False, label=label)
         ax.legend(loc="upper left", fontsize=8)
 
 
@@ -70,7 +93,7 @@ def order_map(ds, mu, ax=None, vmin=None, vmax=None):
     ax.figure.colorbar(mesh, ax=ax, label="log10(DTE amplitude / m)")
     ax.set_xlabel("pinion speed (rpm)")
     ax.set_ylabel("mesh order")
-    ax.set_title(f"order vs rpm, mu = {mu:g}")
+    ax.set_title(_title(ds, f"order vs rpm, mu = {mu:g}"), fontsize=9)
     _mark_contact_loss(ax, ds, mu)
     return ax
 
@@ -90,11 +113,12 @@ def frequency_map(ds, mu, ax=None, vmin=None, vmax=None):
     ax.figure.colorbar(sc, ax=ax, label="log10(DTE amplitude / m)")
     ax.set_xlabel("pinion speed (rpm)")
     ax.set_ylabel("frequency (kHz)")
-    ax.set_title(f"frequency vs rpm, mu = {mu:g}")
+    ax.set_title(_title(ds, f"frequency vs rpm, mu = {mu:g}"), fontsize=9)
     if "natural_frequency_hz" in ds.attrs:
         ax.axhline(ds.attrs["natural_frequency_hz"] / 1e3, color="red", lw=0.8, ls="--",
                    label="natural frequency")
         ax.legend(loc="upper left", fontsize=8)
+    _mark_contact_loss(ax, ds, mu)
     return ax
 
 
@@ -110,7 +134,7 @@ def waterfall(ds, mu, ax=None):
     ax.set_xlabel("pinion speed (rpm)")
     ax.set_ylabel("mesh order")
     ax.set_zlabel("DTE amplitude (um)")
-    ax.set_title(f"waterfall, mu = {mu:g}")
+    ax.set_title(_title(ds, f"waterfall, mu = {mu:g}"), fontsize=9)
     return ax
 
 
@@ -133,19 +157,27 @@ def difference_map(ds, mu, reference_mu=0.0, kind="order", ax=None):
         ax.set_ylabel("frequency (kHz)")
     ax.figure.colorbar(art, ax=ax, label=f"log10(delta_mu={mu:g} / delta_mu={reference_mu:g})")
     ax.set_xlabel("pinion speed (rpm)")
-    ax.set_title(f"friction effect per {'order' if kind == 'order' else 'frequency'}")
+    ax.set_title(_title(ds, f"friction effect per {'order' if kind == 'order' else 'frequency'}"),
+                 fontsize=9)
+    _mark_contact_loss(ax, ds)
     return ax
 
 
 def ptp_vs_speed(ds, ax=None):
-    """Peak-to-peak DTE against speed, one line per mu."""
+    """Peak-to-peak DTE against speed, one line per mu (and per torque when swept)."""
     ax = _axes(ax)
-    for mu in np.atleast_1d(ds.mu.values):
-        ax.plot(ds.speed_rpm, ds["dte_ptp_m"].sel(mu=mu) * 1e6, label=f"mu = {mu:g}")
+    torques = np.atleast_1d(ds.torque_n_m.values) if "torque_n_m" in ds.dims else [None]
+    for t in torques:
+        sel = ds if t is None else ds.sel(torque_n_m=t)
+        for mu in np.atleast_1d(ds.mu.values):
+            label = f"mu = {mu:g}" + ("" if t is None else f", T = {t:.4g} N m")
+            ax.plot(sel.speed_rpm, sel["dte_ptp_m"].sel(mu=mu) * 1e6, label=label)
     ax.set_xlabel("pinion speed (rpm)")
     ax.set_ylabel("peak-to-peak DTE (um)")
+    ax.set_title(_title(ds, "peak-to-peak DTE"), fontsize=9)
     ax.grid(alpha=0.3)
-    ax.legend()
+    ax.legend(fontsize=8)
+    _mark_contact_loss(ax, ds)
     return ax
 
 
@@ -163,10 +195,15 @@ def ptp_vs_torque(ds, speed_rpm=None, ax=None):
                 label=f"mu = {mu:g}")
     ax.set_xlabel("pinion torque (lbf in)")
     ax.set_ylabel("peak-to-peak DTE (um)")
-    ax.set_title(f"{float(sel.speed_rpm):g} rpm")
+    ax.set_title(_title(sel, f"{float(sel.speed_rpm):g} rpm"), fontsize=9)
     ax.grid(alpha=0.3)
     ax.legend()
     return ax
+
+
+def title(ds, what):
+    """A figure title naming the gear set, what is shown, torque, damping, backlash, stiffness."""
+    return _title(ds, what)
 
 
 def _title(ds, what):
@@ -180,6 +217,8 @@ def _title(ds, what):
         parts.append(f"zeta = {float(zeta):g}")
     if "backlash_m" in ds.attrs:
         parts.append(f"b = {ds.attrs['backlash_m'] * 1e6:.4g} um")
+    if "stiffness_model" in ds.attrs:
+        parts.append(f"{ds.attrs['stiffness_model']} stiffness")
     return ", ".join(p for p in parts if p)
 
 

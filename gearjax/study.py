@@ -16,8 +16,9 @@ from .dynamics.model import DTEModel
 from .errors import GearInputError
 from .gearfile import PairFile
 from .stiffness.factory import build_stiffness
-from .sweep import save, sweep
+from .sweep import netcdf_bytes, sweep
 from .units import registry
+from .writing import OutputFolder
 
 PAPER_MEAN_STIFFNESS = "4.56e6 lbf/in"
 """The paper's External2D mean mesh stiffness of NASA-ART."""
@@ -57,11 +58,27 @@ def model_for(pair_file: PairFile, s: StudySettings):
 def run_study(pair_file: PairFile, s: StudySettings, out: str | Path, progress: bool = True,
               log=print) -> dict:
     """Run the sweep (and the torque study), write ``sweep.nc`` and figures to ``out``."""
-    out = Path(out)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as err:
-        raise GearInputError("--out", str(out), f"cannot be created ({err.strerror})") from None
+    with OutputFolder(out) as folder:
+        results = _compute(pair_file, s, progress, log)
+        folder.add("sweep.nc", netcdf_bytes(results["sweep"]))
+        if "torque_study" in results:
+            folder.add("torque_study.nc", netcdf_bytes(results["torque_study"]))
+        build = results.pop("build")
+        model = build(s.torque[0]) if callable(build) and not isinstance(build, DTEModel) \
+            else build
+        write_figures(results, model, folder)
+        results["files"] = folder.publish()
+    ds = results["sweep"]
+    unstable = int((ds["stable"] == 0).sum())
+    lost = int(ds["contact_loss"].sum())
+    log(f"points: {ds['dte_ptp_m'].size}, unstable: {unstable}, teeth separate: {lost}")
+    if "period" in ds:
+        log(f"  no period up to 8: {int((ds['period'] == 0).sum())}, unbounded: "
+            f"{int((ds['period'] < 0).sum())}, back-side impacts: {int(ds['back_contact'].sum())}")
+    return results
+
+
+def _compute(pair_file: PairFile, s: StudySettings, progress, log) -> dict:
     if not s.torque:
         raise GearInputError("--torque", None, "is required (the gear file has no input_torque)")
     build = model_for(pair_file, s)
@@ -81,48 +98,39 @@ def run_study(pair_file: PairFile, s: StudySettings, out: str | Path, progress: 
     else:
         ds = sweep(build, s.speed_rpm, s.mu, s.damping_ratio, s.torque,
                    samples_per_cycle=s.samples_per_cycle, progress=progress)
-    save(ds, out / "sweep.nc")
-    results = {"sweep": ds, "files": [out / "sweep.nc"]}
+    results = {"sweep": ds, "build": build}
     if s.torque_study and s.torque_study_rpm is not None:
         log(f"torque study: {len(s.torque_study)} torques at {s.torque_study_rpm:g} rpm")
-        ts = sweep(build, [s.torque_study_rpm], s.mu, s.damping_ratio[:1], s.torque_study,
-                   samples_per_cycle=s.samples_per_cycle, progress=False)
-        save(ts, out / "torque_study.nc")
-        results["torque_study"] = ts
-        results["files"].append(out / "torque_study.nc")
-    model = build(s.torque[0]) if callable(build) and not isinstance(build, DTEModel) else build
-    results["files"] += write_figures(results, model, out)
-    unstable = int((ds["stable"] == 0).sum())
-    lost = int(ds["contact_loss"].sum())
-    log(f"points: {ds['dte_ptp_m'].size}, unstable: {unstable}, teeth separate: {lost}")
-    if "period" in ds:
-        log(f"  no period up to 8: {int((ds['period'] == 0).sum())}, unbounded: "
-            f"{int((ds['period'] < 0).sum())}, back-side impacts: {int(ds['back_contact'].sum())}")
+        results["torque_study"] = sweep(build, [s.torque_study_rpm], s.mu, s.damping_ratio[:1],
+                                        s.torque_study, samples_per_cycle=s.samples_per_cycle,
+                                        progress=False)
     return results
 
 
-def write_figures(results: dict, model: DTEModel, out: Path) -> list[Path]:
-    import matplotlib.pyplot as plt
-
+def write_figures(results: dict, model: DTEModel, folder: OutputFolder) -> list[Path]:
+    """Stage every figure of a study in ``folder`` (written when it is published)."""
     from . import plotting
     from .stiffness import evaluate
 
     ds = results["sweep"]
     files = []
     if "direction" in ds.dims:
-        files += _nonlinear_figures(ds, out)
+        files += _nonlinear_figures(ds, folder)
         ds = ds.sel(direction=ds.direction.values[0])
-    if "torque_n_m" in ds.dims:
-        ds = ds.isel(torque_n_m=0)
     if "damping_ratio" in ds.dims:
         ds = ds.isel(damping_ratio=0)
 
     def save_fig(ax, name):
-        fig = ax.figure
-        path = out / name
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-        files.append(path)
+        files.append(folder.add_figure(name, ax.figure))
+
+    # every torque on the line plots; the maps show the first torque (their titles say which)
+    save_fig(plotting.ptp_vs_speed(ds), "ptp_vs_speed.png")
+    if "torque_study" in results:
+        save_fig(plotting.ptp_vs_torque(results["torque_study"]), "ptp_vs_torque.png")
+    elif "torque_n_m" in ds.dims:
+        save_fig(plotting.ptp_vs_torque(ds, float(np.median(ds.speed_rpm))), "ptp_vs_torque.png")
+    if "torque_n_m" in ds.dims:
+        ds = ds.isel(torque_n_m=0)
 
     amp = np.asarray(ds["order_amplitude_m"])
     finite = amp[np.isfinite(amp) & (amp > 0)]
@@ -138,26 +146,24 @@ def write_figures(results: dict, model: DTEModel, out: Path) -> list[Path]:
         mu = max(mus)
         save_fig(plotting.difference_map(ds, mu, 0.0, "order"), "difference_order.png")
         save_fig(plotting.difference_map(ds, mu, 0.0, "frequency"), "difference_frequency.png")
-    save_fig(plotting.ptp_vs_speed(ds), "ptp_vs_speed.png")
-    if "torque_study" in results:
-        save_fig(plotting.ptp_vs_torque(results["torque_study"]), "ptp_vs_torque.png")
     phase = np.arange(512) / 512
     pairs = np.asarray(evaluate(model.stiffness, phase))
-    save_fig(plotting.stiffness_history(phase, pairs.sum(-1), pairs), "stiffness.png")
+    ax = plotting.stiffness_history(phase, pairs.sum(-1), pairs)
+    ax.set_title(plotting.title(ds, "mesh stiffness"), fontsize=9)
+    save_fig(ax, "stiffness.png")
     ax = None
     rpm = np.asarray(ds.speed_rpm)
     for target in (rpm[0], np.median(rpm), rpm[-1]):
         sel = ds.sel(speed_rpm=target, method="nearest")
         ax = plotting.dte_history(ds.phase, sel["dte_m"].sel(mu=max(mus)), ax=ax,
                                   label=f"{float(sel.speed_rpm):g} rpm, mu = {max(mus):g}")
+    ax.set_title(plotting.title(ds, "steady-state DTE"), fontsize=9)
     save_fig(ax, "dte_histories.png")
     return files
 
 
-def _nonlinear_figures(ds, out: Path) -> list[Path]:
+def _nonlinear_figures(ds, folder: OutputFolder) -> list[Path]:
     """Response curves (up/down, linear overlaid), bifurcation diagram, free-flight map."""
-    import matplotlib.pyplot as plt
-
     from . import plotting
 
     for dim in ("torque_n_m", "damping_ratio"):
@@ -169,44 +175,8 @@ def _nonlinear_figures(ds, out: Path) -> list[Path]:
                       plotting.response_curves(ds, "dynamic_factor")),
                      ("bifurcation.png", plotting.bifurcation(ds)),
                      ("free_flight.png", plotting.free_flight_map(ds))):
-        path = out / name
-        ax.figure.savefig(path, dpi=110)
-        plt.close(ax.figure)
-        files.append(path)
+        files.append(folder.add_figure(name, ax.figure))
     return files
-
-
-def parse_range(option: str, text: str) -> np.ndarray:
-    """``START:STOP:STEP`` (STOP included) or a comma list, as floats."""
-    try:
-        if ":" in text:
-            start, stop, step = (float(x) for x in text.split(":"))
-            if not step > 0 or stop < start:
-                raise ValueError
-            n = int(np.floor((stop - start) / step + 1e-9)) + 1
-            return start + step * np.arange(n)
-        return np.array([float(x) for x in text.split(",")])
-    except ValueError:
-        raise GearInputError(option, text, "must be START:STOP:STEP (STOP included, STEP > 0) "
-                             "or a comma-separated list") from None
-
-
-def parse_list(option: str, text: str, dimension: str | None = None) -> tuple[float, ...]:
-    """A comma-separated list of numbers, or of quantities with units for ``dimension``."""
-    from .units import parse_quantity
-
-    values = []
-    for item in text.split(","):
-        item = item.strip()
-        try:
-            values.append(float(item))
-            continue
-        except ValueError:
-            pass
-        if dimension is None:
-            raise GearInputError(option, text, "must be a comma-separated list of numbers")
-        values.append(parse_quantity(option, item, dimension))
-    return tuple(values)
 
 
 def paper_mean_stiffness() -> float:

@@ -27,6 +27,7 @@ from .dynamics.periodic import coefficients_jit, make_grid, steady_state
 from .dynamics.post import order_amplitudes
 from .errors import GearInputError
 from .geometry import geometry_summary
+from .stiffness.factory import model_name
 
 
 @eqx.filter_jit
@@ -46,13 +47,19 @@ def _batch(model: DTEModel, coef, speed, torque, mu, zeta, orders: int):
 
 
 def grid_values(speed_rpm, mu, damping_ratio, torque):
-    """The sweep axes as 1-D float arrays (speeds in rpm), each non-empty and in range."""
+    """The sweep axes as 1-D float arrays (speeds in rpm), each non-empty, increasing and in
+    range."""
     speeds, mus, zetas, torques = (np.atleast_1d(np.asarray(v, dtype=float))
                                    for v in (speed_rpm, mu, damping_ratio, torque))
     for name, arr in (("speed_rpm", speeds), ("mu", mus), ("damping_ratio", zetas),
                       ("torque", torques)):
         if arr.size == 0:
             raise GearInputError(name, [], "needs at least one value")
+        if np.any(np.diff(arr) <= 0):
+            i = int(np.nonzero(np.diff(arr) <= 0)[0][0])
+            raise GearInputError(name, float(arr[i + 1]), f"value {i + 2} does not increase "
+                                 f"(after {float(arr[i])!r}): sweep axes must be sorted and "
+                                 "without repeats (np.unique gives that)")
     check_operating(Operating(speeds * 2 * np.pi / 60, torques, 0.0, 0.0))
     check_operating(Operating(1.0, 1.0, mus, zetas))
     return speeds, mus, zetas, torques
@@ -112,28 +119,30 @@ def sweep(
     shape = (zetas.size, mus.size, speeds.size)
     out: dict[str, list[np.ndarray]] = {}
     bar = _progress(progress and n_chunks * torques.size > 1, n_chunks * torques.size)
-    models = []
-    for t in torques:
-        m = model(float(t)) if callable(model) and not isinstance(model, DTEModel) else model
-        models.append(m)
-        grid = make_grid(m, omega, samples_per_cycle, substeps)
-        coef = coefficients_jit(m, grid)
-        per_torque: dict[str, list[np.ndarray]] = {}
-        for c in range(n_chunks):
-            sl = slice(c * chunk, (c + 1) * chunk)
-            cols = [a.ravel()[sl] for a in (s_g, m_g, z_g)]
-            pad = chunk - cols[0].size
-            cols = [np.concatenate([a, np.full(pad, a[-1])]) for a in cols]
-            sp, mu_c, ze = (_sharded(a, sharding) for a in cols)
-            tq = _sharded(np.full(chunk, t), sharding)
-            res = _batch(m, coef, sp, tq, mu_c, ze, orders)
-            for key, val in res.items():
-                per_torque.setdefault(key, []).append(np.asarray(val)[:chunk - pad])
-            bar.update(1)
-        for key, parts in per_torque.items():
-            arr = np.concatenate(parts)
-            out.setdefault(key, []).append(arr.reshape(shape + arr.shape[1:]))
-    bar.close()
+    try:
+        models = []
+        for t in torques:
+            m = model(float(t)) if callable(model) and not isinstance(model, DTEModel) else model
+            models.append(m)
+            grid = make_grid(m, omega, samples_per_cycle, substeps, mus, zetas)
+            coef = coefficients_jit(m, grid)
+            per_torque: dict[str, list[np.ndarray]] = {}
+            for c in range(n_chunks):
+                sl = slice(c * chunk, (c + 1) * chunk)
+                cols = [a.ravel()[sl] for a in (s_g, m_g, z_g)]
+                pad = chunk - cols[0].size
+                cols = [np.concatenate([a, np.full(pad, a[-1])]) for a in cols]
+                sp, mu_c, ze = (_sharded(a, sharding) for a in cols)
+                tq = _sharded(np.full(chunk, t), sharding)
+                res = _batch(m, coef, sp, tq, mu_c, ze, orders)
+                for key, val in res.items():
+                    per_torque.setdefault(key, []).append(np.asarray(val)[:chunk - pad])
+                bar.update(1)
+            for key, parts in per_torque.items():
+                arr = np.concatenate(parts)
+                out.setdefault(key, []).append(arr.reshape(shape + arr.shape[1:]))
+    finally:  # a closed bar ends its line, so an interrupt message is last
+        bar.close()
     return _dataset(models[0], {k: np.stack(v) for k, v in out.items()}, torques, zetas, mus,
                     speeds, samples_per_cycle, orders, grid.substeps, len(devices))
 
@@ -175,6 +184,8 @@ def _dataset(model, out, torques, zetas, mus, speeds, m, orders, substeps, n_dev
         "floquet_multiplier_abs": (dims + ["multiplier"], out["floquet_multiplier_abs"], "1",
                                    "moduli of the two Floquet multipliers"),
         "stable": (dims, out["stable"], "1", "no Floquet multiplier outside the unit circle"),
+        "solver_failed": (dims, ~np.all(np.isfinite(out["floquet_multiplier_abs"]), -1), "1",
+                          "the cycle map overflowed (non-finite multipliers): no verdict"),
         "contact_loss": (dims, stats["contact_loss"], "1",
                          "steady-state DTE reaches zero: the teeth would separate"),
     }
@@ -183,14 +194,18 @@ def _dataset(model, out, torques, zetas, mus, speeds, m, orders, substeps, n_dev
     ds = xr.Dataset(
         {k: (d, v, {"units": u, "long_name": ln}) for k, (d, v, u, ln) in variables.items()},
         coords={
-            "torque_n_m": ("torque_n_m", torques, {"units": "N m"}),
-            "damping_ratio": ("damping_ratio", zetas, {"units": "1"}),
+            "torque_n_m": ("torque_n_m", torques, {"units": "N m",
+                                                   "long_name": "pinion input torque"}),
+            "damping_ratio": ("damping_ratio", zetas, {"units": "1",
+                                                       "long_name": "mesh damping ratio zeta"}),
             "mu": ("mu", mus, {"units": "1", "long_name": "Coulomb friction coefficient"}),
             "speed_rpm": ("speed_rpm", speeds, {"units": "rpm", "long_name": "pinion speed"}),
             "phase": ("phase", np.arange(m) / m, {"units": "1", "long_name": "mesh phase t/t_c"}),
-            "order": ("order", np.arange(1, orders + 1), {"units": "1"}),
-            "multiplier": ("multiplier", [0, 1]),
-            "mesh_frequency_hz": ("speed_rpm", mesh_hz, {"units": "Hz"}),
+            "order": ("order", np.arange(1, orders + 1),
+                      {"units": "1", "long_name": "mesh order n (frequency n f_m)"}),
+            "multiplier": ("multiplier", [0, 1], {"long_name": "Floquet multiplier index"}),
+            "mesh_frequency_hz": ("speed_rpm", mesh_hz, {"units": "Hz",
+                                                         "long_name": "mesh frequency f_m"}),
         },
     )
     for dim in ("torque_n_m", "damping_ratio"):
@@ -198,12 +213,16 @@ def _dataset(model, out, torques, zetas, mus, speeds, m, orders, substeps, n_dev
             ds = ds.squeeze(dim)
     ds["contact_loss"] = ds["contact_loss"].astype(np.int8)
     ds["stable"] = ds["stable"].astype(np.int8)
+    ds["solver_failed"] = ds["solver_failed"].astype(np.int8)
     geom = geometry_summary(pair)
     attrs = {f"geometry_{k}": v for k, v in geom.items()}
     attrs.update({
         "gearjax_version": __version__,
-        "stiffness_model": type(model.stiffness).__name__
+        "stiffness_model": model_name(model.stiffness),
+        "stiffness_class": type(model.stiffness).__name__
         + (f"({type(model.stiffness.base).__name__})" if hasattr(model.stiffness, "base") else ""),
+        "stiffness_load_torque_n_m": (torques if model_name(model.stiffness).startswith("ltca")
+                                      else np.asarray([], dtype=float)),
         "mean_stiffness_n_per_m": float(model.mean_stiffness),
         "natural_frequency_hz": float(model.natural_frequency()) / (2 * np.pi),
         "friction_on_elastic_only": int(model.friction_on_elastic_only),
@@ -222,6 +241,13 @@ def _dataset(model, out, torques, zetas, mus, speeds, m, orders, substeps, n_dev
     return ds
 
 
+def netcdf_bytes(ds: xr.Dataset) -> bytes:
+    """A sweep dataset as netCDF-4 bytes (h5netcdf engine), built in memory."""
+    return bytes(ds.to_netcdf(engine="h5netcdf"))
+
+
 def save(ds: xr.Dataset, path) -> None:
-    """Write a sweep dataset to netCDF (h5netcdf engine)."""
-    ds.to_netcdf(path, engine="h5netcdf")
+    """Write a sweep dataset to netCDF atomically (complete, or not at all)."""
+    from .writing import write_bytes
+
+    write_bytes(path, netcdf_bytes(ds))

@@ -200,76 +200,79 @@ def nonlinear_sweep(
     n_lines = len(dirs) * torques.size * zetas.size * mus.size
     n_chunks = math.ceil(speeds.size / CHUNK)
     bar = _progress(progress, n_lines * n_chunks)
-    first = None
-    for it, t in enumerate(torques):
-        lin = model(float(t)) if callable(model) and not isinstance(model, DTEModel) else model
-        contact = Contact.from_pair(lin.pair, backlash, back_side_phase)
-        nl = NonlinearModel(lin, contact)
-        first = nl if first is None else first
-        coefs: dict[int, object] = {}
+    try:
+        first = None
+        for it, t in enumerate(torques):
+            lin = model(float(t)) if callable(model) and not isinstance(model, DTEModel) else model
+            contact = Contact.from_pair(lin.pair, backlash, back_side_phase)
+            nl = NonlinearModel(lin, contact)
+            first = nl if first is None else first
+            coefs: dict[int, object] = {}
 
-        def coef_for(speeds_in_chunk, nl=nl, coefs=coefs):
-            """The grid of the chunk's slowest speed, its substeps rounded up to one of a few
-            values (each a compile); any grid serves a chunk that is surely linear."""
-            if speeds_in_chunk is None and coefs:
-                return next(iter(coefs.values()))
-            if speeds_in_chunk is None:  # surely linear, nothing compiled yet: the smallest
-                speeds_in_chunk = [float(np.max(omega))]
-            need = substeps_for(nl, speeds_in_chunk, zetas, m)
-            q = next(v for v in _SUBSTEP_CHOICES if v >= need) if need <= _SUBSTEP_CHOICES[-1] \
-                else need
-            if q not in coefs:
-                coefs[q] = compiled_coefficients(nl, make_switching_grid(nl, m, q))
-            return coefs[q]
+            def coef_for(speeds_in_chunk, nl=nl, coefs=coefs):
+                """The grid of the chunk's slowest speed, its substeps rounded up to one of a few
+                values (each a compile); any grid serves a chunk that is surely linear."""
+                if speeds_in_chunk is None and coefs:
+                    return next(iter(coefs.values()))
+                if speeds_in_chunk is None:  # surely linear, nothing compiled yet: the smallest
+                    speeds_in_chunk = [float(np.max(omega))]
+                need = substeps_for(nl, speeds_in_chunk, zetas, m)
+                q = next(v for v in _SUBSTEP_CHOICES if v >= need) if need <= _SUBSTEP_CHOICES[-1] \
+                    else need
+                if q not in coefs:
+                    coefs[q] = compiled_coefficients(nl, make_switching_grid(nl, m, q))
+                return coefs[q]
 
-        data_out = nl.slot_data(jnp.arange(m) / m)
-        lgrid = make_grid(lin, omega, m, None)
-        lcoef = coefficients_jit(lin, lgrid)
-        r = np.asarray(lin.frequency_ratio(omega))
-        inv_xs = 1.0 / float(lin.static_deflection(t))
-        b_hat = float(contact.backlash) * inv_xs
-        for iz, z in enumerate(zetas):
-            for im, mu_v in enumerate(mus):
-                n = speeds.size
-                xi, dxi, lam, ok = (np.asarray(a) for a in _linear_states(
-                    lin, lcoef, jnp.asarray(omega), jnp.full(n, t), jnp.full(n, mu_v),
-                    jnp.full(n, z)))
-                lin_x0 = np.stack([xi[:, 0], dxi[:, 0]], -1)
-                lin_samples = np.stack([xi, dxi], -1)
-                lin_ok = ok & (xi.min(-1) > 0)
-                for idir, d in enumerate(dirs):
-                    order = np.arange(n) if d == "up" else np.arange(n)[::-1]
-                    carry = (jnp.zeros(2), jnp.asarray(1), jnp.asarray(True), jnp.asarray(False))
-                    parts = []
-                    for c in range(n_chunks):
-                        idx = order[c * CHUNK:(c + 1) * CHUNK]
-                        pad = CHUNK - idx.size
-                        idx_p = np.concatenate([idx, np.full(pad, idx[-1])]).astype(int)
-                        inputs = (jnp.asarray(r[idx_p]), jnp.full(CHUNK, inv_xs),
-                                  jnp.full(CHUNK, b_hat), jnp.full(CHUNK, mu_v),
-                                  jnp.full(CHUNK, z), jnp.asarray(lin_x0[idx_p]),
-                                  jnp.asarray(lin_ok[idx_p]), jnp.asarray(lam[idx_p]),
-                                  jnp.asarray(lin_samples[idx_p]))
-                        surely_linear = bool(lin_ok[idx].all()) and (
-                            bool(carry[2]) or not bool(carry[3]))
-                        coef = coef_for(None if surely_linear else omega[idx])
-                        new_carry, out = _line_jit(nl, coef, data_out, carry, inputs,
-                                                   settle_cycles)
-                        out = {k: np.asarray(v)[:CHUNK - pad] for k, v in out.items()}
-                        if pad == 0:
-                            carry = new_carry
-                        parts.append(out)
-                        bar.update(1)
-                    line = {k: np.concatenate([p_[k] for p_ in parts]) for k in parts[0]}
-                    back = np.argsort(order)
-                    line = {k: v[back] for k, v in line.items()}
-                    line["linear_ptp"] = (xi.max(-1) - xi.min(-1)) / inv_xs
-                    line["linear_loss"] = xi.min(-1) <= 0
-                    line["xs"] = np.full(n, 1.0 / inv_xs)
-                    for k, v in line.items():
-                        key = (idir, it, iz, im)
-                        results.setdefault(k, {})[key] = v
-    bar.close()
+            data_out = nl.slot_data(jnp.arange(m) / m)
+            lgrid = make_grid(lin, omega, m, None, mus, zetas)
+            lcoef = coefficients_jit(lin, lgrid)
+            r = np.asarray(lin.frequency_ratio(omega))
+            inv_xs = 1.0 / float(lin.static_deflection(t))
+            b_hat = float(contact.backlash) * inv_xs
+            for iz, z in enumerate(zetas):
+                for im, mu_v in enumerate(mus):
+                    n = speeds.size
+                    xi, dxi, lam, ok = (np.asarray(a) for a in _linear_states(
+                        lin, lcoef, jnp.asarray(omega), jnp.full(n, t), jnp.full(n, mu_v),
+                        jnp.full(n, z)))
+                    lin_x0 = np.stack([xi[:, 0], dxi[:, 0]], -1)
+                    lin_samples = np.stack([xi, dxi], -1)
+                    lin_ok = ok & (xi.min(-1) > 0)
+                    for idir, d in enumerate(dirs):
+                        order = np.arange(n) if d == "up" else np.arange(n)[::-1]
+                        carry = (jnp.zeros(2), jnp.asarray(1), jnp.asarray(True),
+                                 jnp.asarray(False))
+                        parts = []
+                        for c in range(n_chunks):
+                            idx = order[c * CHUNK:(c + 1) * CHUNK]
+                            pad = CHUNK - idx.size
+                            idx_p = np.concatenate([idx, np.full(pad, idx[-1])]).astype(int)
+                            inputs = (jnp.asarray(r[idx_p]), jnp.full(CHUNK, inv_xs),
+                                      jnp.full(CHUNK, b_hat), jnp.full(CHUNK, mu_v),
+                                      jnp.full(CHUNK, z), jnp.asarray(lin_x0[idx_p]),
+                                      jnp.asarray(lin_ok[idx_p]), jnp.asarray(lam[idx_p]),
+                                      jnp.asarray(lin_samples[idx_p]))
+                            surely_linear = bool(lin_ok[idx].all()) and (
+                                bool(carry[2]) or not bool(carry[3]))
+                            coef = coef_for(None if surely_linear else omega[idx])
+                            new_carry, out = _line_jit(nl, coef, data_out, carry, inputs,
+                                                       settle_cycles)
+                            out = {k: np.asarray(v)[:CHUNK - pad] for k, v in out.items()}
+                            if pad == 0:
+                                carry = new_carry
+                            parts.append(out)
+                            bar.update(1)
+                        line = {k: np.concatenate([p_[k] for p_ in parts]) for k in parts[0]}
+                        back = np.argsort(order)
+                        line = {k: v[back] for k, v in line.items()}
+                        line["linear_ptp"] = (xi.max(-1) - xi.min(-1)) / inv_xs
+                        line["linear_loss"] = xi.min(-1) <= 0
+                        line["xs"] = np.full(n, 1.0 / inv_xs)
+                        for k, v in line.items():
+                            key = (idir, it, iz, im)
+                            results.setdefault(k, {})[key] = v
+    finally:  # a closed bar ends its line, so an interrupt message is last
+        bar.close()
     shape = (len(dirs), torques.size, zetas.size, mus.size)
     stacked = {}
     for k, parts in results.items():
@@ -340,7 +343,8 @@ def _dataset(nl: NonlinearModel, out, dirs, torques, zetas, mus, speeds, m, orde
     }
     for k, (d, v, u, ln) in extra.items():
         ds[k] = (d, v, {"units": u, "long_name": ln})
-    ds = ds.assign_coords(cycle=("cycle", np.arange(MAX_PERIOD)))
+    ds = ds.assign_coords(cycle=("cycle", np.arange(MAX_PERIOD), {
+        "long_name": "mesh cycle of the orbit (Poincare samples at phase 0)"}))
     ds.attrs.update({
         "contact": "nonlinear: contact loss, free flight, back-side contact",
         "backlash_m": float(nl.contact.backlash),

@@ -27,6 +27,7 @@ DIMENSIONS = {
     "force": "[mass]*[length]/[time]**2",
     "stiffness": "[mass]/[time]**2",
     "angular_speed": "1/[time]",
+    "velocity": "[length]/[time]",
     "dimensionless": "",
 }
 
@@ -42,6 +43,7 @@ SI_UNITS = {
     "force": "N",
     "stiffness": "N/m",
     "angular_speed": "rad/s",
+    "velocity": "m/s",
     "dimensionless": "",
 }
 
@@ -57,6 +59,7 @@ EXAMPLES = {
     "force": "'1412 lbf'",
     "stiffness": "'4.56e6 lbf/in' or '8e8 N/m'",
     "angular_speed": "'1000 rpm'",
+    "velocity": "'0.1 m/s'",
     "dimensionless": "a number",
 }
 

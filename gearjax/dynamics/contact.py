@@ -1,6 +1,6 @@
 """The nonlinear mesh: contact loss, free flight through the backlash, back-side contact.
 
-PHYSICS.md section 6. A tooth pair can only push. With ``b`` the backlash along the line of
+docs/physics.md section 6. A tooth pair can only push. With ``b`` the backlash along the line of
 action (LOA) and ``delta`` the DTE, pair slot ``j`` is in drive-side contact while its flank
 deflection ``delta - e_j > 0`` (``e_j`` its profile error), the teeth fly freely while no flank
 is compressed, and the back flanks carry load for ``delta < -b``:

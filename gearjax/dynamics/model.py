@@ -1,4 +1,4 @@
-"""The single-DOF DTE equation with sgn-switched sliding friction (PHYSICS.md sections 3-4).
+"""The single-DOF DTE equation with sgn-switched sliding friction (docs/physics.md sections 3-4).
 
     m_e delta'' + sum_j (1 - mu sigma_j beta_j) N_j = W,
     N_j = k_j (delta - e_j) + c_j (delta' - e_j'),   c_j = 2 zeta sqrt(m_e / k_bar) k_j,

@@ -173,27 +173,70 @@ def _steady_from_maps(maps, damping_integral):
     half_tr = 0.5 * (f11 + f22)
     disc = jnp.sqrt((half_tr**2 - det_phi).astype(complex))
     lam = jnp.stack([half_tr + disc, half_tr - disc])
-    stable = jnp.max(jnp.abs(lam)) <= 1 + _STABLE_TOL
+    stable = jnp.max(jnp.abs(lam)) <= 1 + _STABLE_TOL  # False for NaN: see solver_failed
     return SteadyState(xi=xi, dxi=dxi, multipliers=lam, stable=stable, det_phi=det_phi,
                        det_expected=jnp.exp(-damping_integral))
 
 
-def auto_substeps(model: DTEModel, speeds, samples_per_cycle: int) -> int:
-    """Substeps per output interval for ``r h <= RH_MAX`` at the slowest speed given."""
+MAX_SUBSTEPS_PER_CYCLE = 2**21
+"""Most substeps in one mesh cycle (samples x substeps per sample): about 2 million, a few
+hundred MB of coefficients. Slower speeds or stiffer meshes than that are refused."""
+
+
+def eigen_rate(model: DTEModel, speeds, mu=0.0, zeta=0.0) -> float:
+    """A bound on ``max |lambda|`` of the coefficient matrix ``[[0, 1], [alpha, gamma]]`` over
+    the cycle (per mesh cycle), at the slowest speed and the largest mu and zeta given.
+
+    ``|lambda| <= |gamma| + sqrt(|alpha|)`` with ``|alpha| = r^2 |b|``, ``|gamma| = 2 zeta r
+    |a|`` and ``|b|, |a| <= max(b0 + mu |b1|)``: stiffness, friction and damping all count, so
+    an overdamped point gets the substeps its fast decay needs.
+    """
     slowest = float(np.min(np.asarray(speeds)))
-    r_max = float(model.frequency_ratio(slowest))
-    need = math.ceil(r_max / (RH_MAX * samples_per_cycle))
-    return max(2, need, min_substeps(model.jump_phases(), samples_per_cycle))
+    r = float(model.frequency_ratio(slowest))
+    t = model.slot_terms(jnp.linspace(0.0, 1.0, 257))
+    b0 = np.asarray(t["kappa"]).sum(-1)
+    b1 = np.abs(np.asarray(t["sigma_beta"] * t["kappa"]).sum(-1))
+    mu_max = float(np.max(np.asarray(mu)))
+    zeta_max = float(np.max(np.asarray(zeta)))
+    b = float(np.max(b0 + mu_max * b1))
+    return r * (math.sqrt(b) + 2.0 * zeta_max * b)
+
+
+def check_substeps(model, speeds, samples_per_cycle: int, substeps: int) -> None:
+    """Refuse a phase grid too fine to allocate, naming the speed that would fit."""
+    total = samples_per_cycle * substeps
+    if total <= MAX_SUBSTEPS_PER_CYCLE:
+        return
+    slowest_rpm = float(np.min(np.asarray(speeds))) * 30 / math.pi
+    ratio = float(model.natural_frequency()) / float(model.pair.mesh_frequency(
+        float(np.min(np.asarray(speeds)))) * 2 * math.pi)
+    raise GearInputError(
+        "speed", f"{slowest_rpm:.6g}",
+        f"(rpm) needs {total:,} substeps per mesh cycle (the natural frequency is "
+        f"{ratio:.4g} times the mesh frequency there); at most {MAX_SUBSTEPS_PER_CYCLE:,} fit: "
+        f"speeds from about {slowest_rpm * total / MAX_SUBSTEPS_PER_CYCLE:.4g} rpm, or fewer "
+        "samples per cycle")
+
+
+def auto_substeps(model: DTEModel, speeds, samples_per_cycle: int, mu=0.0, zeta=0.0) -> int:
+    """Substeps per output interval for ``h |lambda|_max <= RH_MAX`` (:func:`eigen_rate`)."""
+    rate = eigen_rate(model, speeds, mu, zeta)
+    need = max(2, math.ceil(rate / (RH_MAX * samples_per_cycle)),
+               min_substeps(model.jump_phases(), samples_per_cycle))
+    check_substeps(model, speeds, samples_per_cycle, need)
+    return need
 
 
 def make_grid(model: DTEModel, speeds, samples_per_cycle: int = 256,
-              substeps: int | None = None) -> PhaseGrid:
-    """The phase grid for ``model`` at the given (concrete) speeds."""
+              substeps: int | None = None, mu=0.0, zeta=0.0) -> PhaseGrid:
+    """The phase grid for ``model`` at the given (concrete) speeds, friction coefficients and
+    damping ratios (the largest of each sets the substeps)."""
     if isinstance(samples_per_cycle, bool) or not isinstance(samples_per_cycle, int) or \
             samples_per_cycle < 8:
         raise GearInputError("samples_per_cycle", samples_per_cycle, "must be an integer >= 8")
     if substeps is None:
-        substeps = auto_substeps(model, speeds, samples_per_cycle)
+        substeps = auto_substeps(model, speeds, samples_per_cycle, mu, zeta)
+    check_substeps(model, speeds, samples_per_cycle, substeps)
     return build_grid(model.jump_phases(), samples_per_cycle, substeps)
 
 
@@ -247,9 +290,17 @@ def periodic_response(model: DTEModel, op: Operating, samples_per_cycle: int = 2
     """
     check_operating(op)
     if grid is None:
-        grid = make_grid(model, op.speed, samples_per_cycle, substeps)
+        grid = make_grid(model, op.speed, samples_per_cycle, substeps, op.mu, op.zeta)
     coef = coefficients_jit(model, grid)
     ss = _solve_jit(model, op, coef)
+    if not np.all(np.isfinite(np.asarray(ss.multipliers))) or not np.all(
+            np.isfinite(np.asarray(ss.xi))):
+        from .march import SolverError
+
+        raise SolverError(
+            f"the cycle map overflowed (non-finite Floquet multipliers or DTE) at speed "
+            f"{float(op.speed) * 30 / math.pi:.6g} rpm, mu = {float(op.mu):g}, zeta = "
+            f"{float(op.zeta):g}: not converged; no verdict on stability")
     if not bool(ss.stable) and not allow_unstable:
         mags = np.abs(np.asarray(ss.multipliers))
         raise UnstableError(

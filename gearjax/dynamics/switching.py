@@ -32,7 +32,7 @@ from jaxtyping import Array
 
 from .contact import NonlinearModel, Params, region_coefficients, sides, switches
 from .grid import PhaseGrid, build_grid, min_substeps
-from .periodic import RH_MAX, _expm_taylor, _magnus_step
+from .periodic import RH_MAX, _expm_taylor, _magnus_step, check_substeps
 
 _GAUSS = 0.5 - math.sqrt(3) / 6
 _DEGREE = 16
@@ -72,8 +72,10 @@ def substeps_for(model: NonlinearModel, speeds, zetas, samples_per_cycle: int) -
                         / float(lin.mean_stiffness))
     zeta = float(np.max(np.asarray(zetas)))
     rate = r * (math.sqrt(b_max) + 2 * zeta * b_max)
-    need = math.ceil(rate / (RH_MAX * samples_per_cycle))
-    return max(2, need, min_substeps(model.jump_phases(), samples_per_cycle))
+    need = max(2, math.ceil(rate / (RH_MAX * samples_per_cycle)),
+               min_substeps(model.jump_phases(), samples_per_cycle))
+    check_substeps(lin, speeds, samples_per_cycle, need)
+    return need
 
 
 def make_switching_grid(model: NonlinearModel, samples_per_cycle: int, substeps: int):

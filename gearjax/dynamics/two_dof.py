@@ -4,7 +4,7 @@
     J_2 theta_2'' = -T_2 + r_b2 sum_j N_j - mu sum_j sigma_j N_j x_2j
 
 with ``T_2 = T_1 r_b2 / r_b1``, ``delta = r_b1 theta_1 - r_b2 theta_2``, ``N_j = k_j delta +
-c_j delta'`` and the moment arms ``x_1j = s_j``, ``x_2j = T1T2 - s_j`` (PHYSICS.md section 4).
+c_j delta'`` and the moment arms ``x_1j = s_j``, ``x_2j = T1T2 - s_j`` (docs/physics.md section 4).
 The rigid-body rotation is free, so only marching applies (no periodic shooting); the DTE it
 gives must equal the single-DOF solution, which eliminates the angles analytically.
 Friction on the whole normal load only (the physical form).

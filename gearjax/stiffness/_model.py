@@ -2,7 +2,7 @@
 
 A model gives the stiffness of each *pair slot* as a function of the mesh phase ``tau``: slot
 ``j`` holds the tooth pair whose roll since entry at A is ``u_j = mod(tau, 1) + j`` mesh cycles
-(PHYSICS.md section 1). Slot 0 is the pair that enters at A at phase 0; slot -1, used only by
+(docs/physics.md section 1). Slot 0 is the pair that enters at A at phase 0; slot -1, used only by
 models with contact outside the theoretical path (loaded tooth contact), is the pair that will
 enter at the next phase 0 and already touches early. The total mesh stiffness is the sum over
 slots and is periodic with period 1 in ``tau``.

@@ -35,7 +35,7 @@ from ._model import StiffnessModel, contact_slots, path_mask
 
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(48)
 
-# Sainsot et al. (2004) coefficients: rows L*, M*, P*, Q*; columns A..F (PHYSICS.md section 2).
+# Sainsot et al. (2004) coefficients: rows L*, M*, P*, Q*; columns A..F (docs/physics.md section 2).
 _SAINSOT = np.array([
     [-5.574e-5, -1.9986e-3, -2.3015e-4, 4.7702e-3, 0.0271, 6.8045],
     [60.111e-5, 28.100e-3, -83.431e-4, -9.9256e-3, 0.1624, 0.9086],

@@ -10,21 +10,35 @@ from ._model import StiffnessModel, mean_stiffness, scale_to_mean
 from .energy import PotentialEnergy
 from .ideal import EqualSharing
 from .ltca import LoadedContact
-from .tables import load_pair_curve, load_static_analysis
+from .tables import PairCurve, load_pair_curve, load_static_analysis
 
 MODELS = ("ideal", "analytical", "ltca", "table")
 
 
+def model_name(stiffness) -> str:
+    """The CLI name of a stiffness model (``ideal``, ``analytical``, ``ltca``, ``table``),
+    with ``(scaled to a mean)`` when it is scaled."""
+    base = getattr(stiffness, "base", stiffness)
+    if isinstance(stiffness, EqualSharing):
+        name = "ideal"
+    elif isinstance(base, LoadedContact):
+        name = "ltca"
+    elif isinstance(base, PairCurve):
+        name = "table"
+    elif isinstance(base, PotentialEnergy):
+        name = "analytical"
+    else:
+        name = type(base).__name__
+    return name + (" (scaled to a mean)" if base is not stiffness else "")
+
+
 def load_table(pair, path: str | Path):
     """A :class:`PairCurve` from either table layout, chosen by the CSV header."""
+    from ..reading import read_table
+
     path = Path(path)
-    try:
-        header = next(line for line in path.read_text().splitlines()
-                      if line.strip() and not line.lstrip().startswith("#"))
-    except OSError as err:
-        raise GearInputError("--table", str(path), f"cannot be read ({err.strerror})") from None
-    except StopIteration:
-        raise GearInputError("--table", str(path), "is empty") from None
+    header, _ = read_table(path, "--table")
+    header = ",".join(header)
     if header.split(",")[0].strip() == "phase":
         return load_static_analysis(pair, path)
     return load_pair_curve(pair, path)

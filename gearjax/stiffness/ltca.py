@@ -7,7 +7,7 @@ tabulated single-pair curve) behind gaps ``g_j``; the loaded static transmission
     sum_j k_j max(delta - g_j, 0) = W,        N_j = k_j max(delta - g_j, 0),
 
 and, as the paper defines them (its k_i = N_i / (r_bp theta_p)), ``k_j_eff = N_j / delta``
-(PHYSICS.md section 2). ``g_j`` is
+(docs/physics.md section 2). ``g_j`` is
 
 * inside the path of contact, the tip relief of either gear (linear or parabolic, amount and
   start radius per gear);

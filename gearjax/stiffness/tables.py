@@ -15,7 +15,6 @@ engagement the table covers, zero outside it.
 
 from __future__ import annotations
 
-import csv
 from pathlib import Path
 
 import equinox as eqx
@@ -91,34 +90,21 @@ def _check_samples(x, y, source, xname, yname):
 
 
 def _read_columns(path: str | Path, required: list[str], prefix_optional: str | None = None):
+    from ..reading import numeric_columns, read_table
+
     path = Path(path)
-    try:
-        with path.open(newline="") as fh:
-            rows = list(csv.reader(line for line in fh if not line.lstrip().startswith("#")))
-    except OSError as err:
-        raise GearInputError("table", str(path), f"cannot be read ({err.strerror})") from None
-    if not rows:
-        raise GearInputError("table", str(path), "is empty")
-    header = [h.strip() for h in rows[0]]
+    header, rows = read_table(path, "--table")
     extra = [h for h in header if h not in required
              and not (prefix_optional and h.startswith(tuple(np.atleast_1d(prefix_optional))))]
     missing = [h for h in required if h not in header]
-    if missing or extra:
+    if missing or extra or len(set(header)) != len(header):
         raise GearInputError(
-            f"{path.name}: columns", ",".join(header),
+            f"{path.name}: columns", ",".join(header)[:80],
             f"expected columns {','.join(required)}"
-            + (" and pairN_load_n for each pair" if prefix_optional else ""),
+            + (" and pairN_load_n for each pair" if prefix_optional else "") + ", each once",
         )
-    data = {}
-    for j, name in enumerate(header):
-        col = []
-        for i, row in enumerate(rows[1:]):
-            try:
-                col.append(float(row[j]))
-            except (ValueError, IndexError):
-                raise GearInputError(f"{path.name}: {name}", row[j] if j < len(row) else "",
-                                     f"row {i + 1} is not a number") from None
-        data[name] = np.asarray(col)
+    data = numeric_columns(path, header, rows, header)
+    data["_lines"] = np.asarray([line for line, _ in rows])
     return data
 
 
@@ -129,6 +115,14 @@ def load_pair_curve(pair: GearPair, path: str | Path) -> PairCurve:
     x, y = data["cycle"], data["stiffness_n_per_m"]
     name = Path(path).name
     _check_samples(x, y, name, "cycle", "stiffness_n_per_m")
+    _check_magnitude(name, "stiffness_n_per_m", y, data["_lines"])
+    inside = np.nonzero((y <= 0) & (x > _COVER_TOL) & (x < pair.contact_ratio - _COVER_TOL))[0]
+    if inside.size:
+        i = int(inside[0])
+        raise GearInputError(f"{name}, line {data['_lines'][i]}: stiffness_n_per_m", float(y[i]),
+                             f"is zero at cycle {x[i]:.4g}, where the pair is in contact "
+                             f"(0 ... {float(pair.contact_ratio):.4f}); a meshing tooth pair has "
+                             "stiffness > 0")
     eps = float(pair.contact_ratio)
     if x[0] > _COVER_TOL or x[-1] < eps - _COVER_TOL:
         raise GearInputError(f"{name}: cycle", f"{x[0]:.4g} ... {x[-1]:.4g}",
@@ -171,6 +165,7 @@ def load_static_analysis(pair: GearPair, path: str | Path) -> PairCurve:
     name = Path(path).name
     data = _read_columns(path, ["phase", "ste_m"], prefix_optional=("pair", "total_stiffness"))
     data = {k: v for k, v in data.items() if not k.endswith("_stiffness_n_per_m")}
+    lines = data.pop("_lines")
     pair_cols = sorted((c for c in data if c.startswith("pair")), key=_pair_index(name))
     if not pair_cols:
         raise GearInputError(f"{name}: columns", ",".join(data),
@@ -184,9 +179,30 @@ def load_static_analysis(pair: GearPair, path: str | Path) -> PairCurve:
     if phase[0] > 1e-9 or phase[-1] < 1 - 1.5 * spacing or phase[-1] >= 1:
         raise GearInputError(f"{name}: phase", f"{phase[0]:.4g} ... {phase[-1]:.4g}",
                              "must cover one mesh cycle: start at 0, end just below 1")
+    _check_magnitude(name, "ste_m", data["ste_m"], lines, 1e-2)
+    for c in pair_cols:
+        _check_magnitude(name, c, data[c], lines, 1e9)
+    if np.any(loads.sum(1) <= 0):
+        i = int(np.nonzero(loads.sum(1) <= 0)[0][0])
+        raise GearInputError(f"{name}, line {lines[i]}", f"phase {phase[i]:.4g}",
+                             "no pair carries load there: the pair is always in contact, so "
+                             "the loads must sum to > 0 at every phase")
     offsets = [_pair_index(name)(c) for c in pair_cols]
     u, k = static_analysis_to_curve(phase, data["ste_m"], loads, source=name, offsets=offsets)
     return PairCurve(pair, u, k, source=name)
+
+
+_MAX_STIFFNESS = 1e13
+"""Largest single-pair stiffness in a table (N/m): steel spur teeth are 1e8 to 1e10 N/m per
+metre of face or so; 1e13 is far beyond any gear."""
+
+
+def _check_magnitude(name, column, values, lines, limit=_MAX_STIFFNESS):
+    big = np.nonzero(np.abs(values) > limit)[0]
+    if big.size:
+        i = int(big[0])
+        raise GearInputError(f"{name}, line {lines[i]}: {column}", float(values[i]),
+                             f"is beyond {limit:g} (SI units: N/m, N, m); not physical")
 
 
 def _pair_index(name):

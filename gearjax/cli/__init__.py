@@ -1,0 +1,103 @@
+"""Command-line interface: ``gearjax <command> ...``, one module per command.
+
+The CLI only parses, calls the library and writes files. Exit status and stderr:
+
+* 0: done;
+* 1: an output could not be written (full disk, I/O error): one line naming the file;
+* 2: bad input: one line naming the option or file key, the value as typed, what is allowed;
+* 3: the solve failed or the point is unstable (no steady state), or a fit did not converge;
+* 130: interrupted (Ctrl-C): one line.
+
+No traceback in any of these cases, and no partial output file: every file is written to a
+temporary name and renamed when complete (:mod:`gearjax.writing`).
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+
+from ..errors import GearInputError, OutputError
+from . import cache, fit, geometry, simulate, stiffness, sweep
+from .cache import cache_folder as cache_folder
+from .common import Parser
+
+_COMMANDS = (geometry, stiffness, simulate, sweep, fit, cache)
+
+_LIBRARY_KEYS = {
+    "speed": "--speed-rpm", "speed_rpm": "--speed-rpm", "mu": "--mu",
+    "damping_ratio": "--damping-ratio", "torque": "--torque",
+    "samples_per_cycle": "--samples-per-cycle", "cycles": "--cycles", "fit": "--fit",
+}
+"""Library argument names and the CLI options that set them, for error messages."""
+
+
+def build_parser() -> Parser:
+    from .. import __version__
+
+    parser = Parser(prog="gearjax", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version", version=f"gearjax {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
+    for command in _COMMANDS:
+        command.add_parser(sub)
+    for name, sp in sub.choices.items():
+        if name != "cache":
+            sp.add_argument("--no-cache", action="store_true",
+                            help="do not read or write the compilation cache "
+                            "(default: on, in the folder 'gearjax cache' names)")
+    return parser
+
+
+def _message(err: GearInputError) -> str:
+    key = _LIBRARY_KEYS.get(err.key)
+    if key is None:
+        return str(err)
+    return str(GearInputError(key, err.value, err.allowed))  # the option the user typed
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run one command; returns the exit status (see the module docstring)."""
+    try:
+        from ..dynamics.march import SolverError
+        from ..dynamics.periodic import UnstableError
+    except KeyboardInterrupt:
+        print("gearjax: interrupted", file=sys.stderr)
+        return 130
+    try:
+        args = build_parser().parse_args(argv)
+        if not getattr(args, "no_cache", False) and args.command != "cache":
+            cache.enable_compilation_cache()
+        args.func(args)
+    except GearInputError as err:
+        print(f"gearjax: error: {_message(err)}", file=sys.stderr)
+        return 2
+    except (UnstableError, SolverError) as err:
+        print(f"gearjax: {type(err).__name__}: {err}", file=sys.stderr)
+        return 3
+    except OutputError as err:
+        print(f"gearjax: error: {err}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("gearjax: interrupted; no partial output was left", file=sys.stderr)
+        return 130
+    except BrokenPipeError:  # output piped into e.g. `head`: not an error of ours
+        sys.stderr.close()
+        return 0
+    return 0
+
+
+def run() -> None:
+    """The ``gearjax`` console script: :func:`main`, then exit with its status.
+
+    After an interrupt or an output error the process ends at once (``os._exit``): tearing
+    down the interpreter while XLA's threads are mid-work can crash it.
+    """
+    code = main()
+    if code in (1, 130):
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except (OSError, ValueError):
+                pass
+        os._exit(code)
+    sys.exit(code)

@@ -1,0 +1,274 @@
+"""What every command shares: the parser class, option groups, value parsing and output.
+
+Parsing rules (all commands):
+
+* a bare number is SI; a quantity is a string with units, e.g. ``'2000 lbf*in'``; numbers and
+  quantities are at most :data:`~gearjax.reading.MAX_FIELD_CHARS` characters;
+* lists are comma-separated; a ``START:STOP:STEP`` range includes STOP; a list given
+  unsorted or with repeats is sorted and de-duplicated, and stderr says so;
+* every error names the option as typed, the value as typed and what is allowed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+
+import numpy as np
+
+from ..errors import GearInputError
+from ..reading import MAX_MAGNITUDE, check_length
+
+MAX_SWEEP_POINTS = 200_000
+"""Largest sweep (speeds x mu x zeta x torque) run without ``--force``."""
+
+MAX_OUTPUT_BYTES = 2 * 2**30
+"""Largest estimated output (bytes) written without ``--force``."""
+
+MAX_LIST = 1_000_000
+"""Largest list or range accepted at all (a bigger one would not fit in memory)."""
+
+
+class Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # one line, exit 2, no usage block
+        command = self.prog.split()[-1]
+        hint = "gearjax --help" if command == "gearjax" else f"gearjax {command} --help"
+        self.exit(2, f"gearjax: error: {message} (see '{hint}')\n")
+
+
+def warn(message: str) -> None:
+    print(f"gearjax: warning: {message}", file=sys.stderr)
+
+
+def add_pair_options(p: argparse.ArgumentParser, required: bool = True) -> None:
+    group = p.add_mutually_exclusive_group(required=required)
+    group.add_argument("--preset", metavar="NAME", help="built-in gear pair, e.g. nasa-art"
+                       + ("" if required else " (default nasa-art)"))
+    group.add_argument("--pair", metavar="FILE.toml", help="gear definition file")
+
+
+def load(args):
+    from ..gearfile import load_pair, load_preset
+
+    return load_preset(args.preset) if args.preset else load_pair(args.pair)
+
+
+def quantity(option: str, text, dimension: str):
+    """``text`` as an SI float of ``dimension`` (``None`` stays ``None``)."""
+    from ..units import parse_quantity
+
+    if text is None:
+        return None
+    check_length(option, text)
+    try:
+        value = float(text)  # a bare number is SI
+    except ValueError:
+        value = text
+    number = parse_quantity(option, value, dimension)
+    if abs(number) > MAX_MAGNITUDE:
+        raise GearInputError(option, text, f"magnitude above {MAX_MAGNITUDE:g} is not physical")
+    return number
+
+
+def number(option: str, text: str, low: float = 0.0, high: float = math.inf,
+           open_low: bool = False) -> float:
+    """A finite number in ``[low, high]`` (``(low, high]`` with ``open_low``)."""
+    check_length(option, text)
+    try:
+        value = float(text)
+    except ValueError:
+        raise GearInputError(option, text, "must be a number") from None
+    low_ok = value > low if open_low else value >= low
+    if not (math.isfinite(value) and low_ok and value <= high):
+        bound = f"> {low:g}" if open_low else f">= {low:g}"
+        upper = f" and <= {high:g}" if math.isfinite(high) else ""
+        raise GearInputError(option, text, f"must be a finite number {bound}{upper}")
+    return value
+
+
+def integer(option: str, value: int, low: int, high: int, why: str = "") -> int:
+    if not low <= value <= high:
+        raise GearInputError(option, value, f"must be an integer from {low} to {high}{why}")
+    return value
+
+
+def positive_torque(option: str, text) -> float | None:
+    torque = quantity(option, text, "torque")
+    if torque is not None and not torque > 0:
+        raise GearInputError(option, text, "must be greater than zero")
+    return torque
+
+
+def torque(args, pair_file) -> float:
+    """``--torque`` (with units), else the gear file's ``[operating] input_torque``."""
+    value = positive_torque("--torque", args.torque)
+    if value is not None:
+        return value
+    if pair_file.input_torque is None:
+        raise GearInputError("--torque", None, f"is required: {pair_file.source or 'the pair'} "
+                             "has no [operating] input_torque")
+    return pair_file.input_torque
+
+
+def add_stiffness_options(p, default_model: str, flag: str) -> None:
+    from ..stiffness.factory import MODELS
+
+    p.add_argument(flag, dest="model", default=default_model, choices=MODELS,
+                   help=f"stiffness model (default {default_model})")
+    p.add_argument("--table", metavar="FILE.csv",
+                   help="stiffness table (model table or ltca; default none)")
+    p.add_argument("--mean-stiffness", metavar="Q",
+                   help="scale the stiffness to this mean, e.g. '4.56e6 lbf/in' (SI if bare; "
+                   "default: no scaling)")
+
+
+def build_stiffness(args, pair_file, torque_value):
+    from ..stiffness.factory import build_stiffness as build
+
+    mean = quantity("--mean-stiffness", args.mean_stiffness, "stiffness")
+    if mean is not None and not 1e3 <= mean <= 1e13:
+        raise GearInputError("--mean-stiffness", args.mean_stiffness, "must lie in the physical "
+                             "range 1e3 ... 1e13 N/m (steel spur gears: 1e8 ... 1e10)")
+    return build(pair_file, args.model, table=args.table, torque=torque_value, mean=mean)
+
+
+def add_output_options(p, out_required: bool = False, json_help: str = "") -> None:
+    p.add_argument("--out", required=out_required, metavar="FILE.csv",
+                   help="write the samples as CSV" + ("" if out_required else " (default: none)"))
+    p.add_argument("--plot", metavar="FILE.png", help="write a figure; the suffix picks the "
+                   "format (.png, .pdf, .svg, ...; default: none)")
+    p.add_argument("--json", action="store_true",
+                   help=json_help or "print the summary as one JSON object in SI units")
+
+
+def check_outputs(args) -> None:
+    """Validate ``--out`` and ``--plot`` before any work is done."""
+    from ..writing import FIGURE_FORMATS, check_output_path
+
+    if getattr(args, "out", None) is not None:
+        check_output_path("--out", args.out)
+    if getattr(args, "plot", None) is not None:
+        check_output_path("--plot", args.plot, FIGURE_FORMATS)
+
+
+def finite_columns(columns: dict, what: str) -> None:
+    """Refuse to write or report non-finite results: the solve failed somewhere."""
+    from ..dynamics.march import SolverError
+
+    for name, col in columns.items():
+        arr = np.asarray(col, dtype=float)
+        bad = ~np.isfinite(arr)
+        if bad.any():
+            row = int(np.nonzero(bad.ravel())[0][0])
+            raise SolverError(f"{what}: {name} is not finite (row {row + 1} = {arr.ravel()[row]}) "
+                              "- not converged; nothing was written")
+
+
+def write_csv(path: str, columns: dict) -> None:
+    from ..writing import write_text
+
+    names = list(columns)
+    data = np.column_stack([np.asarray(columns[n], dtype=float) for n in names])
+    rows = "\n".join(",".join(f"{v:.12g}" for v in row) for row in data)
+    write_text(path, ",".join(names) + "\n" + rows + "\n", "--out")
+
+
+def save_figure(ax, path: str) -> None:
+    from ..writing import save_figure as save
+
+    save(ax.figure if hasattr(ax, "figure") else ax, path, "--plot")
+
+
+def fmt(value) -> str:
+    """A value for a human summary: 5 significant digits, no ``-0``, lists shortened."""
+    if isinstance(value, bool) or value is None:
+        return str(value)
+    if isinstance(value, float):
+        if value == 0 or not math.isfinite(value):
+            return "0" if value == 0 else str(value)
+        text = f"{value:.5g}"
+        return text
+    if isinstance(value, (list, tuple)):
+        items = [fmt(v) for v in value[:8]]
+        return "[" + ", ".join(items) + (", ..." if len(value) > 8 else "") + "]"
+    return str(value)
+
+
+def print_summary(summary: dict, as_json: bool, units: dict | None = None) -> None:
+    if as_json:
+        print(json.dumps(summary, indent=2))
+        return
+    width = max(len(k) for k in summary)
+    for key, value in summary.items():
+        print(f"{key:{width}s}  {fmt(value)}")
+
+
+def _float(option: str, text: str) -> float | None:
+    try:
+        return float(check_length(option, text))
+    except ValueError:
+        return None
+
+
+def range_or_list(option: str, text: str) -> np.ndarray:
+    """``START:STOP:STEP`` (STOP included) or a comma list, as floats; sorted, unique."""
+    if ":" not in text:
+        return np.asarray(number_list(option, text))
+    parts = [_float(option, x) for x in text.split(":")]
+    if len(parts) != 3 or None in parts:
+        raise GearInputError(option, text, "must be START:STOP:STEP (STOP included, STEP > 0) "
+                             "or a comma-separated list")
+    start, stop, step = parts
+    if not all(math.isfinite(v) for v in parts):
+        raise GearInputError(option, text, "START, STOP and STEP must be finite")
+    if not step > 0 or stop < start:
+        raise GearInputError(option, text, "needs STEP > 0 and STOP >= START")
+    count = math.floor((stop - start) / step + 1e-9) + 1
+    if count > MAX_LIST:
+        raise GearInputError(option, text, f"gives {count:.4g} values; at most {MAX_LIST:,} "
+                             f"(STEP at least {(stop - start) / (MAX_LIST - 1):.4g})")
+    return start + step * np.arange(count)
+
+
+def number_list(option: str, text: str, dimension: str | None = None, sort: bool = True
+                ) -> tuple[float, ...]:
+    """A comma-separated list of numbers (or quantities of ``dimension``); sorted and unique
+    unless ``sort`` is false (then in the order given)."""
+    items = text.split(",")
+    if len(items) > MAX_LIST:
+        raise GearInputError(option, f"{len(items)} values", f"at most {MAX_LIST:,} values")
+    values = []
+    for item in items:
+        item = item.strip()
+        if not item:
+            raise GearInputError(option, text, "has an empty item; write e.g. '0,0.1'")
+        value = _float(option, item)
+        if value is None:
+            if dimension is None:
+                raise GearInputError(option, item, "is not a number (the list is "
+                                     "comma-separated)")
+            value = quantity(option, item, dimension)
+        if not math.isfinite(value):
+            raise GearInputError(option, item, "must be finite")
+        values.append(value)
+    if not sort:
+        return tuple(values)
+    unique = sorted(set(values))
+    if unique != values:
+        notes = (["sorted"] if values != sorted(values) else []) + (
+            ["repeats removed"] if len(unique) < len(values) else [])
+        what = ", ".join(notes)
+        warn(f"{option}: {what}; using {', '.join(f'{v:g}' for v in unique[:6])}"
+             + (" ..." if len(unique) > 6 else ""))
+    return tuple(unique)
+
+
+def slot_labels(model) -> list[str]:
+    return [f"pair{j}" if j >= 0 else "pair_next" for j in model.slots]
+
+
+def mm(x: float) -> str:
+    x = 0.0 if abs(x) < 1e-12 else x  # no '-1.04e-14 mm'
+    return f"{x * 1e3:.6g} mm ({x / 0.0254:.6g} in)"

@@ -1,0 +1,118 @@
+"""``gearjax fit``: fit mu, the damping ratio (and a stiffness scale) to measured DTE traces."""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+
+from ..errors import GearInputError
+from .common import (
+    add_pair_options,
+    add_stiffness_options,
+    build_stiffness,
+    check_outputs,
+    integer,
+    load,
+    number,
+    number_list,
+    save_figure,
+    torque,
+)
+
+MAX_SAMPLES = 4096
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("fit", help="fit mu, damping ratio (and a stiffness scale) to DTE traces")
+    p.add_argument("--trace", required=True, action="append", metavar="FILE.csv",
+                   help="measured DTE: a CSV with columns time_s and dte_m (others ignored; "
+                   "repeat --trace for several traces)")
+    add_pair_options(p)
+    p.add_argument("--speed-rpm", required=True, metavar="X[,X...]",
+                   help="pinion speed of each trace (rpm), in the order of --trace")
+    p.add_argument("--torque", metavar="Q", help="pinion torque, e.g. '2000 lbf*in' "
+                   "(default: the gear file's input_torque)")
+    p.add_argument("--fit", default="mu,damping_ratio",
+                   help="parameters to fit: mu, damping_ratio, stiffness_scale "
+                   "(default mu,damping_ratio)")
+    add_stiffness_options(p, "ltca", "--stiffness")
+    p.add_argument("--mu0", default="0.05", help="starting value of mu (default 0.05)")
+    p.add_argument("--damping-ratio", default="0.05",
+                   help="zeta: fixed if not fitted, else the starting value (default 0.05)")
+    p.add_argument("--friction-on-elastic-only", action="store_true",
+                   help="the paper's Eq. 9 variant (default off)")
+    p.add_argument("--samples-per-cycle", type=int, default=256, metavar="N",
+                   help=f"model samples per mesh cycle, 8 to {MAX_SAMPLES} (default 256)")
+    p.add_argument("--plot", metavar="FILE.png", help="measured and fitted traces "
+                   "(default: none)")
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.set_defaults(func=run)
+
+
+def run(args) -> None:
+    import warnings
+
+    from ..dynamics import DTEModel, SolverError
+    from ..fit import PARAMETERS, IdentifiabilityWarning, Trace, fit, load_trace_csv
+
+    check_outputs(args)
+    n = integer("--samples-per-cycle", args.samples_per_cycle, 8, MAX_SAMPLES)
+    speeds = number_list("--speed-rpm", args.speed_rpm, sort=False)
+    if len(speeds) != len(args.trace):
+        raise GearInputError("--speed-rpm", args.speed_rpm,
+                             f"give one speed per --trace ({len(args.trace)} traces)")
+    if not all(0 < v <= 1e7 for v in speeds):
+        raise GearInputError("--speed-rpm", args.speed_rpm, "speeds must lie in (0, 1e7] rpm")
+    names = tuple(x.strip() for x in args.fit.split(","))
+    for x in names:
+        if x not in PARAMETERS:
+            raise GearInputError("--fit", args.fit, f"names must be among {', '.join(PARAMETERS)}")
+    if len(set(names)) != len(names):
+        raise GearInputError("--fit", args.fit, "name each parameter once")
+    mu0 = number("--mu0", args.mu0, 0.0, 10.0, open_low="mu" in names)
+    zeta = number("--damping-ratio", args.damping_ratio, 0.0, 100.0,
+                  open_low="damping_ratio" in names)
+    pair_file = load(args)
+    torque_value = torque(args, pair_file)
+    traces = []
+    for path, rpm_value in zip(args.trace, speeds, strict=True):
+        t, d = load_trace_csv(path)
+        traces.append(Trace(t, d, rpm_value * math.pi / 30, torque_value, name=path))
+    model = DTEModel(build_stiffness(args, pair_file, torque_value),
+                     friction_on_elastic_only=args.friction_on_elastic_only)
+    print(f"gearjax: fitting {', '.join(names)} to {len(traces)} trace(s) "
+          "(compiling the steady-state solver first) ...", file=sys.stderr)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", IdentifiabilityWarning)
+        result = fit(model, traces, names, mu=mu0, damping_ratio=zeta, samples_per_cycle=n)
+    for w in caught:
+        print(f"gearjax: warning: {w.message}", file=sys.stderr)
+    if not result.converged:
+        raise SolverError(f"the fit did not converge after {result.iterations} iterations: "
+                          f"{result.reason}")
+    if args.plot:
+        from .. import plotting
+
+        ax = None
+        for k, tr in enumerate(traces):
+            label = f"{tr.name} ({speeds[k]:g} rpm)"
+            ax = plotting.dte_history(tr.time_s * 1e3, tr.dte_m, ax=ax, xlabel="time (ms)",
+                                      ls="", marker=".", ms=2, label=f"measured {label}")
+            ax = plotting.dte_history(tr.time_s * 1e3, result.model_traces[k], ax=ax,
+                                      xlabel="time (ms)", label=f"fitted {label}")
+        ax.set_title(f"{model.pair.name}, {torque_value:.4g} N m, {args.model}: "
+                     f"mu = {result.estimates['mu']:.4g}, "
+                     f"zeta = {result.estimates['damping_ratio']:.4g}", fontsize=9)
+        save_figure(ax, args.plot)
+    summary = result.as_dict()
+    summary["fitted"] = list(names)
+    if args.json:
+        print(json.dumps(summary, indent=2))
+        return
+    for x in PARAMETERS:
+        fitted = x in names
+        print(f"{x:18s} {summary[x]:.5g}" + (f" +- {summary[x + '_std']:.3g}" if fitted
+                                               else " (fixed)"))
+    print(f"{'rms residual':18s} {summary['rms_residual_m']:.4g} m")
+    print(f"{'iterations':18s} {summary['iterations']} (converged)")

@@ -1,0 +1,221 @@
+"""``gearjax simulate``: the dynamic transmission error at one operating point.
+
+Everything is computed and checked (finite values, stability) before anything is written.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+
+import numpy as np
+
+from .common import (
+    add_output_options,
+    add_pair_options,
+    add_stiffness_options,
+    build_stiffness,
+    check_outputs,
+    finite_columns,
+    integer,
+    load,
+    number,
+    print_summary,
+    save_figure,
+    slot_labels,
+    torque,
+    warn,
+    write_csv,
+)
+from .contact import add_contact_options, contact_for, start_state
+
+MAX_SPEED_RPM = 1e7
+"""Fastest pinion speed accepted (rpm); the slowest is set by the substep limit."""
+
+MAX_SAMPLES = 65536
+MAX_MARCH_SAMPLES = 20_000_000
+"""Most samples (cycles x samples per cycle) a march writes without ``--force``."""
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("simulate", help="dynamic transmission error at one operating point")
+    add_pair_options(p)
+    p.add_argument("--speed-rpm", required=True, metavar="X", help="pinion speed (rpm)")
+    p.add_argument("--torque", metavar="Q", help="pinion torque, e.g. '2000 lbf*in' "
+                   "(default: the gear file's input_torque)")
+    p.add_argument("--mu", default="0", metavar="M", help="friction coefficient (default 0)")
+    p.add_argument("--damping-ratio", default="0.05", metavar="Z",
+                   help="mesh damping ratio zeta (default 0.05)")
+    add_stiffness_options(p, "ltca", "--stiffness")
+    add_contact_options(p)
+    p.add_argument("--method", choices=("periodic", "shooting", "march"), default="periodic",
+                   help="periodic steady state (shooting for the nonlinear mesh; 'shooting' is "
+                   "a synonym) or time marching (default periodic)")
+    p.add_argument("--start-dte", metavar="Q", help="nonlinear: start DTE at phase 0, e.g. "
+                   "'5 um' (default: the linear steady state)")
+    p.add_argument("--start-rate", metavar="Q", help="nonlinear: start DTE rate, e.g. '0 m/s' "
+                   "(default: the linear steady state)")
+    p.add_argument("--cycles", type=int, default=60, metavar="N",
+                   help="mesh cycles to march (default 60)")
+    p.add_argument("--samples-per-cycle", type=int, default=256, metavar="N",
+                   help=f"output samples per mesh cycle, 8 to {MAX_SAMPLES} (default 256)")
+    p.add_argument("--friction-on-elastic-only", action="store_true",
+                   help="the paper's Eq. 9 variant: friction on k_i delta only (default off)")
+    p.add_argument("--force", action="store_true",
+                   help=f"run a march above {MAX_MARCH_SAMPLES:,} samples (default: refuse)")
+    add_output_options(p, json_help="print the summary as one JSON object in SI units "
+                       "(without --out: the summary alone)")
+    p.set_defaults(func=run)
+
+
+def _operating(args, torque_value):
+    from ..dynamics import Operating, rpm
+
+    speed = number("--speed-rpm", args.speed_rpm, 0.0, MAX_SPEED_RPM, open_low=True)
+    return Operating(rpm(speed), torque_value, number("--mu", args.mu, 0.0, 10.0),
+                     number("--damping-ratio", args.damping_ratio, 0.0, 100.0))
+
+
+def _check_march(args, n) -> None:
+    if args.method != "march":
+        return
+    cycles = integer("--cycles", args.cycles, 1, 10**7)
+    samples = cycles * n
+    if samples > MAX_MARCH_SAMPLES and not args.force:
+        from ..errors import GearInputError
+
+        raise GearInputError("--cycles", args.cycles, f"gives {samples:,} samples (about "
+                             f"{samples * 150 / 1e6:,.0f} MB of CSV); at most "
+                             f"{MAX_MARCH_SAMPLES:,} without --force (at most "
+                             f"{MAX_MARCH_SAMPLES // n:,} cycles at --samples-per-cycle {n})")
+    if samples > 200_000:
+        print(f"gearjax: marching {cycles:,} mesh cycles: {samples:,} samples, about "
+              f"{samples * 150 / 1e6:,.0f} MB of CSV", file=sys.stderr)
+
+
+def run(args) -> None:
+    from ..dynamics import DTEModel
+    from ..dynamics.post import dte_statistics, order_amplitudes
+
+    check_outputs(args)
+    n = integer("--samples-per-cycle", args.samples_per_cycle, 8, MAX_SAMPLES)
+    _check_march(args, n)
+    pair_file = load(args)
+    torque_value = torque(args, pair_file)
+    op = _operating(args, torque_value)
+    model = DTEModel(build_stiffness(args, pair_file, torque_value),
+                     friction_on_elastic_only=args.friction_on_elastic_only)
+    if args.contact == "nonlinear":
+        columns, cycle, extra = _nonlinear(args, pair_file, model, op, n)
+    else:
+        columns, cycle, extra = _linear(args, model, op, n)
+    finite_columns(columns, "simulate")
+    stats = dte_statistics(cycle)
+    summary = {
+        "method": "periodic" if args.method == "shooting" else args.method,
+        "stiffness": args.model,
+        "friction_on_elastic_only": args.friction_on_elastic_only,
+        "speed_rpm": float(args.speed_rpm),
+        "torque_n_m": float(torque_value),
+        "mu": float(op.mu),
+        "damping_ratio": float(op.zeta),
+        "mesh_frequency_hz": float(model.pair.mesh_frequency(op.speed)),
+        "natural_frequency_hz": float(model.natural_frequency()) / (2 * math.pi),
+        "mean_stiffness_n_per_m": float(model.mean_stiffness),
+        "dte_ptp_m": float(stats["ptp"]),
+        "dte_mean_m": float(stats["mean"]),
+        "dte_min_m": float(np.min(cycle)),
+        "dte_rms_m": float(stats["rms"]),
+        "order_amplitude_m": {str(k + 1): float(a) for k, a in
+                              enumerate(order_amplitudes(cycle, min(10, n // 2 - 1)))},
+    }
+    summary.update(extra)
+    if extra.get("contact_loss") and extra.get("contact") == "linear":
+        warn("the linear steady state has a tooth pair pulling (DTE <= 0): the teeth "
+             "separate; use --contact nonlinear")
+    if args.out:
+        write_csv(args.out, columns)
+    if args.plot:
+        from .. import plotting
+
+        ax = plotting.dte_history(columns["time_s"] * 1e3, columns["dte_m"], xlabel="time (ms)")
+        ax.set_title(f"{model.pair.name}: {float(args.speed_rpm):g} rpm, "
+                     f"{torque_value:.4g} N m, mu = {float(op.mu):g}, zeta = {float(op.zeta):g}, "
+                     f"{args.model}, {args.contact}", fontsize=9)
+        save_figure(ax, args.plot)
+    print_summary(summary, args.json)
+
+
+def _force_columns(labels, time, phase, dte, rate, normal, friction, back=None):
+    columns = {"time_s": time, "phase": phase, "dte_m": dte, "dte_rate_m_per_s": rate}
+    if back is not None:
+        columns["mesh_force_n"] = normal.sum(-1) + back
+        columns["back_force_n"] = back
+    for i, lab in enumerate(labels):
+        columns[f"{lab}_normal_n"] = normal[:, i]
+        columns[f"{lab}_friction_n"] = friction[:, i]
+    return columns
+
+
+def _linear(args, model, op, n):
+    from ..dynamics import march, pair_forces, periodic_response
+
+    periodic = periodic_response(model, op, n)
+    if args.method == "march":
+        res = march(model, op, cycles=args.cycles, samples_per_cycle=n)
+        cycle = np.asarray(res.dte)[-n - 1:-1]
+    else:
+        res = periodic
+        cycle = np.asarray(res.dte)
+    time, phase, dte, rate = (np.asarray(x) for x in (res.time, res.phase, res.dte,
+                                                      res.dte_rate))
+    forces = pair_forces(model, op, np.mod(phase, 1.0), dte, rate)
+    columns = _force_columns(slot_labels(model.stiffness), time, phase, dte, rate,
+                             np.asarray(forces["normal"]), np.asarray(forces["friction"]))
+    mags = np.abs(np.asarray(periodic.multipliers))
+    extra = {"contact": "linear",
+             "floquet_multipliers_abs": [float(a) for a in mags],
+             "stable": bool(periodic.stable),
+             "contact_loss": bool(np.min(np.asarray(periodic.dte)) <= 0)}
+    return columns, cycle, extra
+
+
+def _nonlinear(args, pair_file, model, op, n):
+    from ..dynamics.contact import NonlinearModel, mesh_force
+    from ..dynamics.impact_march import march_nonlinear
+    from ..dynamics.nonlinear import nonlinear_response
+    from ..dynamics.periodic import periodic_response
+
+    contact = contact_for(args, pair_file)
+    start = start_state(args)
+    nl = NonlinearModel(model, contact)
+    extra = {"contact": "nonlinear", "backlash_m": float(contact.backlash),
+             "back_side_phase": contact.back_side_phase}
+    if args.method == "march":
+        if start is None:
+            lin = periodic_response(model, op, n, allow_unstable=True)
+            if bool(lin.stable):
+                start = (float(lin.dte[0]), float(lin.dte_rate[0]))
+        res = march_nonlinear(nl, op, cycles=args.cycles, samples_per_cycle=n,
+                              initial_state=start)
+        cycle = np.asarray(res.dte)[-n - 1:-1]
+        extra["segments"] = int(res.num_steps)
+    else:
+        res = nonlinear_response(model, contact, op, n, start=start)
+        cycle = np.asarray(res.dte)
+        extra.update({
+            "solution": res.method,
+            "period_cycles": res.period,
+            "floquet_multipliers_abs": [float(a) for a in np.abs(np.asarray(res.multipliers))],
+            "stable": res.stable,
+            "free_flight_fraction": res.free_flight_fraction,
+            "back_contact": res.back_contact,
+            "dynamic_factor": res.dynamic_factor,
+        })
+    time, phase, dte, rate = (np.asarray(x) for x in (res.time, res.phase, res.dte,
+                                                      res.dte_rate))
+    drive, back = (np.asarray(f) for f in mesh_force(nl, op, np.mod(phase, 1.0), dte, rate))
+    sigma = np.asarray(model.slot_terms(np.mod(phase, 1.0))["sigma"])
+    columns = _force_columns(slot_labels(model.stiffness), time, phase, dte, rate, drive,
+                             float(op.mu) * sigma * drive, back.sum(-1))
+    return columns, cycle, extra
