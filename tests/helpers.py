@@ -5,6 +5,13 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+
+from gearjax.geometry import GearPair
+from gearjax.stiffness import StiffnessModel
+
 NASA_ART = {
     "name": "NASA-ART",
     "mesh": {"diametral_pitch": "8 /in", "pressure_angle": "25 deg", "center_distance": "3.5 in"},
@@ -73,3 +80,22 @@ def operating_angle(z1, z2, x1, x2, phi):
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if inv(mid) < target else (lo, mid)
     return 0.5 * (lo + hi)
+
+
+class Harmonic(StiffnessModel):
+    """One slot, ``k(tau) = k0 (1 + a cos(2 pi tau))``: constant when a = 0, Mathieu otherwise."""
+
+    pair: GearPair
+    k0: jax.Array
+    a: jax.Array
+    slots: tuple[int, ...] = eqx.field(static=True)
+
+    def __init__(self, pair, k0, a):
+        self.pair, self.k0, self.a, self.slots = pair, jnp.asarray(k0), jnp.asarray(a), (0,)
+
+    def pair_stiffness(self, tau):
+        tau = jnp.asarray(tau)
+        return (self.k0 * (1 + self.a * jnp.cos(2 * jnp.pi * tau)))[..., None]
+
+    def jump_phases(self):
+        return (0.0,)

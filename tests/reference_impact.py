@@ -3,7 +3,7 @@
 Physical units, equal load sharing in closed form (square-wave stiffness ``k_bar / eps`` per
 pair), friction factor ``1 - mu sigma beta`` (drive) and ``1 + mu sigma' beta'`` (back side),
 damping only in contact, back-side pairs at ``u' = eps - (mod(tau + phi_b, 1) + j)``. Written
-from PHYSICS.md alone (it shares only the geometry and ``phi_b`` with gearjax). Used by the
+from docs/physics.md alone (it shares only the geometry and ``phi_b`` with gearjax). Used by the
 tests and, as the loop a user would write, by ``experiments/benchmarks/bench_nonlinear.py``.
 """
 

@@ -2,11 +2,11 @@
 
 import math
 
-import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from helpers import Harmonic
 from scipy.integrate import quad, solve_ivp
 from scipy.interpolate import CubicSpline
 
@@ -21,30 +21,10 @@ from gearjax.dynamics import (
     rpm,
 )
 from gearjax.dynamics.periodic import cycle_coefficients, make_grid, steady_state
-from gearjax.geometry import GearPair
-from gearjax.stiffness import PairCurve, PotentialEnergy, Scaled, StiffnessModel, evaluate
+from gearjax.stiffness import PairCurve, PotentialEnergy, Scaled, evaluate
 
 LBF, IN = 4.4482216152605, 0.0254
 TORQUE = 2000 * LBF * IN
-
-
-class Harmonic(StiffnessModel):
-    """One slot, ``k(tau) = k0 (1 + a cos(2 pi tau))``: constant when a = 0, Mathieu otherwise."""
-
-    pair: GearPair
-    k0: jax.Array
-    a: jax.Array
-    slots: tuple[int, ...] = eqx.field(static=True)
-
-    def __init__(self, pair, k0, a):
-        self.pair, self.k0, self.a, self.slots = pair, jnp.asarray(k0), jnp.asarray(a), (0,)
-
-    def pair_stiffness(self, tau):
-        tau = jnp.asarray(tau)
-        return (self.k0 * (1 + self.a * jnp.cos(2 * jnp.pi * tau)))[..., None]
-
-    def jump_phases(self):
-        return (0.0,)
 
 
 @pytest.fixture(scope="module")

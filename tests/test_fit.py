@@ -138,8 +138,14 @@ def test_trace_too_short_for_a_cycle(setup):
 def test_trace_csv_columns(tmp_path):
     path = tmp_path / "x.csv"
     path.write_text("t,dte\n0,1\n")
-    with pytest.raises(GearInputError, match="time_s,dte_m"):
+    with pytest.raises(GearInputError, match="time_s and dte_m"):
         load_trace_csv(path)
+    # what spreadsheets and `gearjax simulate --out` write reads: BOM, CRLF, blank lines and
+    # extra columns (only time_s and dte_m are used)
+    rows = "\r\n".join(f"{k * 1e-5:.6g},{k},{1e-6 * np.sin(k / 3):.9g}" for k in range(40))
+    path.write_bytes(("\ufefftime_s,phase,dte_m\r\n\r\n" + rows + "\r\n\r\n").encode())
+    t, d = load_trace_csv(path)
+    assert t.size == 40 and abs(d[3] - 1e-6 * np.sin(1.0)) < 1e-15
 
 
 def test_fit_cli(setup, tmp_path, capsys):

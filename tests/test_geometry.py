@@ -25,7 +25,7 @@ def nasa():
 
 
 def test_nasa_art_matches_paper(nasa):
-    # Table 1 and PHYSICS.md section 5: eps = 1.43, t_b/t_c = 0.433, t_p/t_c = 0.718
+    # Table 1 and docs/physics.md section 5: eps = 1.43, t_b/t_c = 0.433, t_p/t_c = 0.718
     assert float(nasa.contact_ratio) == pytest.approx(1.433, abs=5e-4)
     assert float(nasa.lpstc_phase) == pytest.approx(0.433, abs=5e-4)
     assert float(nasa.pitch_point_phase) == pytest.approx(0.718, abs=5e-4)
@@ -58,7 +58,7 @@ def test_beta_is_tan_phi_at_pitch_point(nasa):
 
 
 def test_paper_mode_at_16118_rpm(nasa):
-    # PHYSICS.md: 4.56e6 lbf/in gives about 6716 Hz, i.e. mesh frequency = mode near 16118 rpm
+    # docs/physics.md: 4.56e6 lbf/in gives about 6716 Hz, i.e. mesh frequency = mode near 16118 rpm
     k = 4.56e6 * LBF / IN
     fn = math.sqrt(k / float(nasa.effective_mass)) / (2 * math.pi)
     assert fn == pytest.approx(6716, rel=2e-3)

@@ -48,7 +48,7 @@ def ltca(pf):
 def _tian_integrals(rb, a2, rf, b, e, nu, a_c):
     """Bending, shear, axial compliances by scipy quad in the involute angle (Tian 2004 form).
 
-    Written from PHYSICS.md's h(alpha), y(alpha) independently of gearjax's quadrature; the
+    Written from docs/physics.md's h(alpha), y(alpha) independently of gearjax's quadrature; the
     straight part below the base circle is integrated in y.
     """
     g = e / (2 * (1 + nu))
@@ -276,7 +276,7 @@ def test_static_analysis_table_round_trip(tmp_path, ltca):
 
 
 @pytest.mark.parametrize("content, words", [
-    ("cycle,stiffness_n_per_m\n0,1e8\n0.5,nan\n1,1e8\n1.5,1e8\n", "not a finite number"),
+    ("cycle,stiffness_n_per_m\n0,1e8\n0.5,nan\n1,1e8\n1.5,1e8\n", "finite number"),
     ("cycle,stiffness_n_per_m\n0,1e8\n0.5,-1e8\n1,1e8\n1.5,1e8\n", "negative"),
     ("cycle,stiffness_n_per_m\n0,1e8\n0.5,1e8\n0.5,1e8\n1.5,1e8\n", "does not increase"),
     ("cycle,k\n0,1e8\n0.5,1e8\n1,1e8\n1.5,1e8\n", "expected columns"),

@@ -41,7 +41,7 @@ def test_dataset_layout(paper_sweep, tmp_path):
     assert ds.speed_rpm.attrs["units"] == "rpm"
     assert "floquet_multiplier_abs" in ds and "stable" in ds and "contact_loss" in ds
     assert ds.attrs["gearjax_version"] == gearjax.__version__
-    assert ds.attrs["stiffness_model"].startswith("Scaled")
+    assert ds.attrs["stiffness_model"] == "ltca (scaled to a mean)"
     path = tmp_path / "s.nc"
     save(ds, path)
     back = xr.open_dataset(path, engine="h5netcdf")
