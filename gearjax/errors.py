@@ -46,3 +46,11 @@ class OutputError(RuntimeError):
 
 class GeometryError(GearInputError):
     """A gear pair whose design data describe teeth that cannot mesh as an involute pair."""
+
+
+class SolverError(RuntimeError):
+    """The solver failed (step limit, step size underflow, non-finite values): no result."""
+
+
+class UnstableError(RuntimeError):
+    """A parametrically unstable operating point: it has no periodic steady state."""

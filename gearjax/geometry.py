@@ -317,8 +317,8 @@ def make_pair(
         teeth = data["teeth"]
         if isinstance(teeth, bool) or not isinstance(teeth, (int, np.integer)):
             raise GearInputError(f"{label}.teeth", teeth, "must be a whole number of teeth")
-        if teeth < 5:
-            raise GearInputError(f"{label}.teeth", teeth, "must be at least 5")
+        if not 5 <= teeth <= 10_000:
+            raise GearInputError(f"{label}.teeth", teeth, "must be from 5 to 10000")
         values = {}
         for key in ("outside_diameter", "root_diameter", "face_width", "rim_diameter", "inertia"):
             values[key] = _positive(f"{label}.{key}", data[key])

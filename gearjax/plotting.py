@@ -181,6 +181,36 @@ def ptp_vs_speed(ds, ax=None):
     return ax
 
 
+def efficiency_curves(ds, x="speed_rpm", ax=None):
+    """Mesh efficiency against speed (or torque, ``x="torque_n_m"``), one line per mu (and
+    per torque when swept against speed); mu = 0 is left out (no friction loss)."""
+    ax = _axes(ax)
+    sel = ds
+    if x == "torque_n_m" and "speed_rpm" in ds["efficiency"].dims:
+        sel = ds.isel(speed_rpm=0)
+    others = [d for d in ("torque_n_m",) if d in sel["efficiency"].dims and d != x]
+    groups = np.atleast_1d(sel[others[0]].values) if others else [None]
+    for g in groups:
+        part = sel if g is None else sel.sel({others[0]: g})
+        for mu in np.atleast_1d(ds.mu.values):
+            if mu == 0:
+                continue
+            label = f"mu = {mu:g}" + ("" if g is None else f", T = {g:.4g} N m")
+            xs = np.asarray(part[x])
+            if x == "torque_n_m":
+                from .units import registry
+
+                xs = registry().Quantity(xs, "N*m").to("lbf*in").magnitude
+            ax.plot(xs, part["efficiency"].sel(mu=mu) * 100, label=label)
+    ax.set_xlabel("pinion speed (rpm)" if x == "speed_rpm" else "pinion torque (lbf in)")
+    ax.set_ylabel("mesh efficiency (%)")
+    ax.set_title(title(sel, "mesh efficiency, Coulomb friction"), fontsize=9)
+    ax.grid(alpha=0.3)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=8)
+    return ax
+
+
 def ptp_vs_torque(ds, speed_rpm=None, ax=None):
     """Peak-to-peak DTE against pinion torque (the paper's Fig. 14), one line per mu."""
     ax = _axes(ax)

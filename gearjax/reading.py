@@ -50,6 +50,8 @@ def read_text(path: str | Path, what: str) -> str:
         raise GearInputError(what, str(path), "is a folder, not a file") from None
     except OSError as err:
         raise GearInputError(what, str(path), f"cannot be read ({err.strerror})") from None
+    if data[:2] in (b"\xff\xfe", b"\xfe\xff"):
+        raise GearInputError(what, str(path), "is UTF-16 text; save it as UTF-8")
     if b"\0" in data:
         raise GearInputError(what, str(path), "is a binary file, not text")
     try:

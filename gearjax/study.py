@@ -129,6 +129,16 @@ def write_figures(results: dict, model: DTEModel, folder: OutputFolder) -> list[
         save_fig(plotting.ptp_vs_torque(results["torque_study"]), "ptp_vs_torque.png")
     elif "torque_n_m" in ds.dims:
         save_fig(plotting.ptp_vs_torque(ds, float(np.median(ds.speed_rpm))), "ptp_vs_torque.png")
+    study = results.get("torque_study")
+    friction = float(np.max(ds.mu)) > 0
+    if friction and study is not None and "efficiency" in study:
+        save_fig(plotting.efficiency_curves(study, "torque_n_m"), "efficiency_vs_torque.png")
+    if friction and "efficiency" in ds:
+        save_fig(plotting.efficiency_curves(ds), "efficiency_vs_speed.png")
+        if study is None and "torque_n_m" in ds.dims:
+            save_fig(plotting.efficiency_curves(
+                ds.sel(speed_rpm=float(np.median(ds.speed_rpm)), method="nearest")
+                .expand_dims("speed_rpm"), "torque_n_m"), "efficiency_vs_torque.png")
     if "torque_n_m" in ds.dims:
         ds = ds.isel(torque_n_m=0)
 

@@ -22,6 +22,7 @@ import numpy as np
 import xarray as xr
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
+from .dynamics.efficiency import loss_coefficients, mean_power_loss
 from .dynamics.model import DTEModel, Operating, check_operating
 from .dynamics.periodic import coefficients_jit, make_grid, steady_state
 from .dynamics.post import order_amplitudes
@@ -31,19 +32,27 @@ from .stiffness.factory import model_name
 
 
 @eqx.filter_jit
-def _batch(model: DTEModel, coef, speed, torque, mu, zeta, orders: int):
+def _batch(model: DTEModel, coef, loss, speed, torque, mu, zeta, orders: int):
     def one(s, t, m, z):
-        return steady_state(model, Operating(s, t, m, z), coef)
+        op = Operating(s, t, m, z)
+        ss = steady_state(model, op, coef)
+        return ss, mean_power_loss(model, op, coef, loss, ss)
 
-    ss = jax.vmap(one)(speed, torque, mu, zeta)
+    ss, power = jax.vmap(one)(speed, torque, mu, zeta)
     xs = model.static_deflection(torque)
     dte = jnp.where(ss.stable[:, None], ss.xi * xs[:, None], jnp.nan)
+    power = jnp.where(ss.stable, power, jnp.nan)
     return {
         "dte_m": dte,
         "order_amplitude_m": order_amplitudes(dte, orders),
         "floquet_multiplier_abs": jnp.abs(ss.multipliers),
         "stable": ss.stable,
+        "mesh_power_loss_w": power,
+        "efficiency": 1.0 - power / (torque * speed),
     }
+
+
+_loss_jit = eqx.filter_jit(loss_coefficients)
 
 
 def grid_values(speed_rpm, mu, damping_ratio, torque):
@@ -126,6 +135,7 @@ def sweep(
             models.append(m)
             grid = make_grid(m, omega, samples_per_cycle, substeps, mus, zetas)
             coef = coefficients_jit(m, grid)
+            loss = _loss_jit(m, coef)
             per_torque: dict[str, list[np.ndarray]] = {}
             for c in range(n_chunks):
                 sl = slice(c * chunk, (c + 1) * chunk)
@@ -134,7 +144,7 @@ def sweep(
                 cols = [np.concatenate([a, np.full(pad, a[-1])]) for a in cols]
                 sp, mu_c, ze = (_sharded(a, sharding) for a in cols)
                 tq = _sharded(np.full(chunk, t), sharding)
-                res = _batch(m, coef, sp, tq, mu_c, ze, orders)
+                res = _batch(m, coef, loss, sp, tq, mu_c, ze, orders)
                 for key, val in res.items():
                     per_torque.setdefault(key, []).append(np.asarray(val)[:chunk - pad])
                 bar.update(1)
@@ -189,6 +199,11 @@ def _dataset(model, out, torques, zetas, mus, speeds, m, orders, substeps, n_dev
         "contact_loss": (dims, stats["contact_loss"], "1",
                          "steady-state DTE reaches zero: the teeth would separate"),
     }
+    if "mesh_power_loss_w" in out:
+        variables["mesh_power_loss_w"] = (dims, out["mesh_power_loss_w"], "W",
+                                          "mean mesh friction power loss, sum mu |N_j| v_j")
+        variables["efficiency"] = (dims, out["efficiency"], "1",
+                                   "mesh efficiency 1 - loss / (T_1 Omega_1)")
     pair = model.pair
     mesh_hz = speeds / 60 * pair.pinion.teeth
     ds = xr.Dataset(

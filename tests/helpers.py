@@ -8,6 +8,9 @@ from pathlib import Path
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import numpy as np
+from scipy.integrate import quad, solve_ivp
+from scipy.interpolate import CubicSpline
 
 from gearjax.geometry import GearPair
 from gearjax.stiffness import StiffnessModel
@@ -99,3 +102,70 @@ class Harmonic(StiffnessModel):
 
     def jump_phases(self):
         return (0.0,)
+
+
+def two_dof_reference(pair, u_k, speed, torque, mu, zeta, cycles, samples, with_loss=False):
+    """Independent 2-DOF pinion/gear integration (SciPy DOP853, piecewise between jumps).
+
+    Returns the DTE of the last cycle at ``samples`` phases; ``with_loss``: also the mean
+    friction power ``sum mu |N_j| |Omega_1 s_j - Omega_2 (T1T2 - s_j)|`` over the last cycle,
+    integrated as a fifth state.
+    """
+    u_knots, k_knots = u_k
+    spline = CubicSpline(u_knots, k_knots, bc_type="not-a-knot")
+    eps = u_knots[-1]
+    f = float
+    rb1, rb2 = f(pair.base_radii[0]), f(pair.base_radii[1])
+    j1, j2 = f(pair.pinion.inertia), f(pair.gear.inertia)
+    s_a, pb, t1t2 = f(pair.s_A), f(pair.base_pitch), f(pair.line_of_action_length)
+    u_p = f(pair.pitch_point_roll)
+    kbar = quad(spline, 0, eps, limit=200, epsabs=0, epsrel=1e-13)[0]
+    me = j1 * j2 / (j2 * rb1**2 + j1 * rb2**2)
+    c_ratio = 2 * zeta * math.sqrt(me / kbar)
+    tc = 2 * math.pi / (pair.pinion.teeth * speed)
+    t1 = torque
+    t2 = torque * rb2 / rb1
+
+    omega2 = speed * pair.pinion.teeth / pair.gear.teeth
+
+    def rhs(t, y):
+        th1, w1, th2, w2 = y[:4]
+        tau = (t / tc) % 1.0
+        d, dd = rb1 * th1 - rb2 * th2, rb1 * w1 - rb2 * w2
+        m1, m2 = t1, -t2
+        power = 0.0
+        for j in (0, 1, 2):
+            u = tau + j
+            if u > eps:
+                continue
+            k = float(spline(u))
+            n = k * d + c_ratio * k * dd
+            s = s_a + u * pb
+            sig = math.copysign(1.0, u_p - u)
+            m1 += -rb1 * n + mu * sig * n * s
+            m2 += rb2 * n - mu * sig * n * (t1t2 - s)
+            power += mu * abs(n) * abs(speed * s - omega2 * (t1t2 - s))
+        return [w1, m1 / j1, w2, m2 / j2, power]
+
+    jumps = sorted({0.0, eps % 1.0, u_p % 1.0, 1.0})
+    y = np.zeros(5)
+    # start from the static deflection at phase 0 (all of it on the pinion angle)
+    k0 = [float(spline(j)) for j in (0, 1, 2) if j <= eps]
+    y[0] = torque / rb1 / sum(k0) / rb1
+    out = []
+    energy = 0.0
+    for c in range(cycles):
+        if c == cycles - 1:
+            energy = y[4]
+        for a, b in zip(jumps[:-1], jumps[1:], strict=True):
+            grid = np.arange(samples) / samples
+            ts = (c + grid[(grid >= a) & (grid < b)]) * tc
+            sol = solve_ivp(rhs, ((c + a) * tc, (c + b) * tc), y, method="DOP853", rtol=1e-12,
+                            atol=1e-16, t_eval=ts)
+            y = sol.y[:, -1] if sol.t.size and sol.t[-1] == (c + b) * tc else solve_ivp(
+                rhs, ((c + a) * tc, (c + b) * tc), y, method="DOP853", rtol=1e-12,
+                atol=1e-16).y[:, -1]
+            if c == cycles - 1:
+                out.append(rb1 * sol.y[0] - rb2 * sol.y[2])
+    dte = np.concatenate(out)
+    return (dte, (y[4] - energy) / tc) if with_loss else dte

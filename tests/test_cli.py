@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
+import gearjax
 from gearjax.cli import main
 
 
@@ -53,6 +54,20 @@ def test_simulate_cli(tmp_path, capsys):
     data = np.genfromtxt(out, delimiter=",", names=True)
     assert data.size == 128 and data["phase"][0] == 0
     assert np.ptp(data["dte_m"]) == pytest.approx(summary["dte_ptp_m"], rel=1e-9)
+    assert list(summary["order_amplitude_m"]) == [str(n) for n in range(1, 11)]
+    assert summary["dte_min_m"] == pytest.approx(data["dte_m"].min(), rel=1e-12)
+    # the mean friction loss from the CSV's own forces (rectangle rule) is close to the exact
+    g = gearjax.geometry_summary(gearjax.load_preset("nasa-art").pair)
+    omega = 4000 * np.pi / 30 * (1 + g["pinion_teeth"] / g["gear_teeth"])
+    loss = 0.0
+    for col in (c for c in data.dtype.names if c.endswith("_normal_n")):
+        j = -1 if col == "pair_next_normal_n" else int(col[4:-9])
+        s_j = g["s_A_m"] + (data["phase"] + j) * g["base_pitch_m"]
+        loss = loss + 0.1 * np.abs(data[col]) * np.abs(s_j - g["s_P_m"]) * omega
+    assert summary["mesh_power_loss_w"] == pytest.approx(loss.mean(), rel=2e-3)
+    torque = 2000 * 0.1129848290276167
+    assert summary["efficiency"] == pytest.approx(
+        1 - summary["mesh_power_loss_w"] / (torque * 4000 * np.pi / 30), rel=1e-12)
 
 
 def test_simulate_march_cli(tmp_path, capsys):

@@ -207,10 +207,14 @@ def test_lists_sorted_deduplicated_and_lock(tmp_path):
     finally:
         holder.kill()
         holder.wait()
-    # its process is gone: the stale lock is taken over
-    again = _run(args, tmp_path)
-    assert again.returncode == 0, again.stderr[-2000:]
+    # its process is gone: the stale lock is taken over (this run then fails on its missing
+    # table, after taking the folder: the lock goes and the folder is as it was)
+    again = _run(args[:-3] + ["--stiffness", "table", "--table", "missing.csv", "--out", "sw"],
+                 tmp_path)
+    assert again.returncode == 2, again.stderr[-2000:]
+    assert "in use" not in again.stderr and "missing.csv" in again.stderr
     assert not (tmp_path / ".sw.gearjax-lock").exists()
+    assert (tmp_path / "sw" / "sweep.nc").stat().st_mtime_ns == stamp
 
 
 def test_interrupt_leaves_nothing(tmp_path):

@@ -107,7 +107,7 @@ _MULTI = textwrap.dedent("""
     from gearjax.sweep import sweep
     assert len(jax.devices()) == int(sys.argv[2]), jax.devices()
     pf = gearjax.load_preset("nasa-art")
-    model = DTEModel(build_stiffness(pf, "ltca"))
+    model = DTEModel(build_stiffness(pf, "analytical"))
     ds = sweep(model, np.linspace(1500, 12000, 23), [0.0, 0.1], [0.05], [226.0],
                progress=False, chunk_size=16)
     np.savez(sys.argv[1], dte=ds["dte_m"].values, amp=ds["order_amplitude_m"].values,

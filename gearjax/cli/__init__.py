@@ -17,7 +17,7 @@ from __future__ import annotations
 import os
 import sys
 
-from ..errors import GearInputError, OutputError
+from ..errors import GearInputError, OutputError, SolverError, UnstableError
 from . import cache, fit, geometry, simulate, stiffness, sweep
 from .cache import cache_folder as cache_folder
 from .common import Parser
@@ -40,6 +40,7 @@ def build_parser() -> Parser:
     sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
     for command in _COMMANDS:
         command.add_parser(sub)
+    parser.commands = sub.choices
     for name, sp in sub.choices.items():
         if name != "cache":
             sp.add_argument("--no-cache", action="store_true",
@@ -58,13 +59,10 @@ def _message(err: GearInputError) -> str:
 def main(argv: list[str] | None = None) -> int:
     """Run one command; returns the exit status (see the module docstring)."""
     try:
-        from ..dynamics.march import SolverError
-        from ..dynamics.periodic import UnstableError
-    except KeyboardInterrupt:
-        print("gearjax: interrupted", file=sys.stderr)
-        return 130
-    try:
-        args = build_parser().parse_args(argv)
+        parser = build_parser()
+        args, extra = parser.parse_known_args(argv)
+        if extra:  # name the command's own help, not the program's
+            parser.commands[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
         if not getattr(args, "no_cache", False) and args.command != "cache":
             cache.enable_compilation_cache()
         args.func(args)

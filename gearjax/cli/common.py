@@ -155,7 +155,7 @@ def check_outputs(args) -> None:
 
 def finite_columns(columns: dict, what: str) -> None:
     """Refuse to write or report non-finite results: the solve failed somewhere."""
-    from ..dynamics.march import SolverError
+    from ..errors import SolverError
 
     for name, col in columns.items():
         arr = np.asarray(col, dtype=float)

@@ -31,7 +31,10 @@ def contact_for(args, pair_file):
                                  "must be a finite length >= 0 (along the line of action)")
     phase = None
     if args.back_side_phase is not None:
-        phase = number("--back-side-phase", args.back_side_phase, 0.0, 1.0)
+        try:
+            phase = number("--back-side-phase", args.back_side_phase, 0.0, 1.0)
+        except GearInputError:
+            phase = 1.0
         if phase >= 1:
             raise GearInputError("--back-side-phase", args.back_side_phase,
                                  "must lie in [0, 1) mesh cycles")

@@ -110,6 +110,7 @@ def run(args) -> None:
     else:
         columns, cycle, extra = _linear(args, model, op, n)
     finite_columns(columns, "simulate")
+    power = extra.pop("_power")
     stats = dte_statistics(cycle)
     summary = {
         "method": "periodic" if args.method == "shooting" else args.method,
@@ -128,6 +129,8 @@ def run(args) -> None:
         "dte_rms_m": float(stats["rms"]),
         "order_amplitude_m": {str(k + 1): float(a) for k, a in
                               enumerate(order_amplitudes(cycle, min(10, n // 2 - 1)))},
+        "mesh_power_loss_w": power,
+        "efficiency": 1.0 - power / (float(op.torque) * float(op.speed)),
     }
     summary.update(extra)
     if extra.get("contact_loss") and extra.get("contact") == "linear":
@@ -173,7 +176,9 @@ def _linear(args, model, op, n):
     columns = _force_columns(slot_labels(model.stiffness), time, phase, dte, rate,
                              np.asarray(forces["normal"]), np.asarray(forces["friction"]))
     mags = np.abs(np.asarray(periodic.multipliers))
-    extra = {"contact": "linear",
+    from ..dynamics.efficiency import mesh_power_loss
+
+    extra = {"contact": "linear", "_power": mesh_power_loss(model, op, n)[0],
              "floquet_multipliers_abs": [float(a) for a in mags],
              "stable": bool(periodic.stable),
              "contact_loss": bool(np.min(np.asarray(periodic.dte)) <= 0)}
@@ -215,6 +220,12 @@ def _nonlinear(args, pair_file, model, op, n):
     time, phase, dte, rate = (np.asarray(x) for x in (res.time, res.phase, res.dte,
                                                       res.dte_rate))
     drive, back = (np.asarray(f) for f in mesh_force(nl, op, np.mod(phase, 1.0), dte, rate))
+    from ..dynamics.efficiency import sampled_power_loss
+
+    last = slice(-n - 1, -1) if args.method == "march" else slice(None)  # whole periods
+    tau = np.mod(phase, 1.0)[last]
+    extra["_power"] = sampled_power_loss(model, op, tau, drive[last], back[last],
+                                         np.asarray(nl.mirrored_phase(tau)))
     sigma = np.asarray(model.slot_terms(np.mod(phase, 1.0))["sigma"])
     columns = _force_columns(slot_labels(model.stiffness), time, phase, dte, rate, drive,
                              float(op.mu) * sigma * drive, back.sum(-1))

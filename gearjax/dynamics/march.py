@@ -17,12 +17,8 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array
 
-from ..errors import GearInputError
+from ..errors import GearInputError, SolverError
 from .model import DTEModel, Operating, check_operating, equation_coefficients, slot_sums
-
-
-class SolverError(RuntimeError):
-    """The ODE solver failed (step limit, step size underflow, non-finite values)."""
 
 
 class MarchResult(eqx.Module):

@@ -13,6 +13,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array
 
+from ..errors import SolverError
 from .contact import Contact, NonlinearModel, mesh_force, params
 from .model import DTEModel, Operating, check_operating
 from .periodic import UnstableError, periodic_response
@@ -100,6 +101,10 @@ def nonlinear_response(model: DTEModel, contact: Contact, op: Operating,
                                     "bounded steady state")
             x0, lam, stable, method = fo.x0, fo.multipliers, bool(fo.stable), "march+shooting"
             pts = np.asarray(f.poincare[:, 0])
+    if not (np.all(np.isfinite(np.asarray(lam))) and np.all(np.isfinite(np.asarray(x0)))):
+        raise SolverError(f"the orbit search overflowed (non-finite state or multipliers) at "
+                          f"{float(op.speed) * 30 / np.pi:.6g} rpm: not converged; no verdict "
+                          "on stability")
     _, samples, stats = jax.jit(lambda x: cycle(nl, coef, p, x))(jnp.asarray(x0))
     phase = np.arange(m) / m
     dte = np.asarray(samples[:, 0]) * xs

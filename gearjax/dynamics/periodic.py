@@ -24,7 +24,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Bool, Complex, Float
 
-from ..errors import GearInputError
+from ..errors import GearInputError, SolverError, UnstableError
 from .grid import PhaseGrid, build_grid, min_substeps
 from .model import DTEModel, Operating, check_operating, equation_coefficients, slot_sums
 
@@ -274,10 +274,6 @@ class PeriodicResponse(eqx.Module):
     det_expected: Array
 
 
-class UnstableError(RuntimeError):
-    """A parametrically unstable operating point: it has no periodic steady state."""
-
-
 def periodic_response(model: DTEModel, op: Operating, samples_per_cycle: int = 256,
                       substeps: int | None = None, *, allow_unstable: bool = False,
                       grid: PhaseGrid | None = None) -> PeriodicResponse:
@@ -295,8 +291,6 @@ def periodic_response(model: DTEModel, op: Operating, samples_per_cycle: int = 2
     ss = _solve_jit(model, op, coef)
     if not np.all(np.isfinite(np.asarray(ss.multipliers))) or not np.all(
             np.isfinite(np.asarray(ss.xi))):
-        from .march import SolverError
-
         raise SolverError(
             f"the cycle map overflowed (non-finite Floquet multipliers or DTE) at speed "
             f"{float(op.speed) * 30 / math.pi:.6g} rpm, mu = {float(op.mu):g}, zeta = "
@@ -304,7 +298,8 @@ def periodic_response(model: DTEModel, op: Operating, samples_per_cycle: int = 2
     if not bool(ss.stable) and not allow_unstable:
         mags = np.abs(np.asarray(ss.multipliers))
         raise UnstableError(
-            f"parametrically unstable at speed {float(op.speed):.6g} rad/s: Floquet "
+            f"parametrically unstable at {float(op.speed) * 30 / math.pi:.6g} rpm, mu = "
+            f"{float(op.mu):g}, zeta = {float(op.zeta):g}: Floquet "
             f"multipliers |lambda| = {mags[0]:.6g}, {mags[1]:.6g} (> 1); no steady state exists")
     return to_physical(model, op, grid, ss)
 

@@ -1,0 +1,162 @@
+"""Mesh friction power loss and mesh efficiency of the periodic steady state.
+
+The friction of pair ``j`` dissipates ``mu |N_j| v_j``, with the sliding velocity from the
+nominal kinematics (docs/physics.md section 3)
+
+    v_j = |Omega_1 s_j - Omega_2 (T1T2 - s_j)| = (Omega_1 + Omega_2) |s_j - s_P|,
+
+``Omega_2 = Omega_1 z_1 / z_2``. The mesh power loss is its sum over the pairs, averaged over
+one mesh cycle, and the mesh efficiency is ``1 - mean loss / (T_1 Omega_1)``.
+
+Accuracy: the steady state is carried to every Magnus substep edge by the substep maps, from
+the periodic state at phase 0; inside a substep the DTE is the cubic Hermite interpolant of
+its end values and slopes, and the loss is integrated by two-point Gauss quadrature per
+substep. Every jump of the stiffness, the friction direction and the sliding velocity's kink
+lie on substep edges, so the quadrature error is ``O(h^4)`` (about 1e-8 relative at the
+default grids; tested against an independent SciPy integration of ``sum mu |N| v``).
+
+Under quasi-static loads with equal load sharing this reproduces the loss factor of
+ISO/TR 14179-2 (Ohlendorf): ``mean loss = mu T_1 Omega_1 H_V``,
+``H_V = pi (u + 1) / (z_1 u) (1 - eps + eps_1^2 + eps_2^2)`` (spur gears), ``eps_1``,
+``eps_2`` the parts of the path of contact after and before the pitch point in base pitches.
+"""
+
+from __future__ import annotations
+
+import math
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+from jaxtyping import Array
+
+from .model import DTEModel, Operating, equation_coefficients
+from .periodic import CycleCoefficients, SteadyState, _expm_taylor, _magnus_step
+
+_GAUSS = (0.5 - math.sqrt(3) / 6, 0.5 + math.sqrt(3) / 6)
+
+
+class LossCoefficients(eqx.Module):
+    """Per-slot terms at the two Gauss points of every substep (shape ``(2, M q, slots)``),
+    independent of the operating point: stiffness ``k`` (N/m), profile error ``e`` (m) and its
+    rate ``de`` (m per mesh cycle), and the distance ``|s_j - s_P|`` (m)."""
+
+    k: Array
+    e: Array
+    de: Array
+    arm: Array
+
+
+def loss_coefficients(model: DTEModel, coef: CycleCoefficients) -> LossCoefficients:
+    grid = coef.grid
+    start, h = grid.start.reshape(-1), grid.h.reshape(-1)
+    tau = jnp.stack([start + g * h for g in _GAUSS])
+    t = model.slot_terms(tau)
+    s_p = model.pair.s_A + model.pair.pitch_point_roll * model.pair.base_pitch
+    return LossCoefficients(k=t["k"], e=t["e"], de=t["de"], arm=jnp.abs(t["s"] - s_p))
+
+
+def _substep_states(model: DTEModel, op: Operating, coef: CycleCoefficients, x0, v0):
+    """Normalised state ``(xi, dxi/dtau)`` at every substep edge, from ``(x0, v0)`` at 0."""
+    r = model.frequency_ratio(op.speed)
+    inv_xs = 1.0 / model.static_deflection(op.torque)
+    sums = (coef.b0, coef.b1, coef.p0, coef.p1, coef.q0, coef.q1)
+    c1, c2 = (equation_coefficients(tuple(x[i] for x in sums), r, op.mu, op.zeta, inv_xs,
+                                    model.friction_on_elastic_only) for i in (0, 1))
+    steps = tuple(s.reshape(-1) for s in _expm_taylor(_magnus_step(coef.grid.h, c1, c2)))
+
+    def step(state, e):
+        x, v = state
+        x1 = e[0] * x + e[1] * v + e[2]
+        v1 = e[3] * x + e[4] * v + e[5]
+        return (x1, v1), (x1, v1)
+
+    _, (xs, vs) = jax.lax.scan(step, (x0, v0), steps)
+    return jnp.concatenate([x0[None], xs]), jnp.concatenate([v0[None], vs])
+
+
+def mean_power_loss(model: DTEModel, op: Operating, coef: CycleCoefficients,
+                    loss: LossCoefficients, ss: SteadyState) -> Array:
+    """Mean mesh friction power loss (W) over one cycle of the steady state ``ss``; jittable,
+    for one (scalar) operating point."""
+    xs = model.static_deflection(op.torque)
+    tc = model.pair.mesh_period(op.speed)
+    xe, ve = _substep_states(model, op, coef, ss.xi[0], ss.dxi[0])
+    h = coef.grid.h.reshape(-1)
+    xa, xb, va, vb = xe[:-1], xe[1:], ve[:-1] * h, ve[1:] * h
+    damping = 2 * op.zeta * jnp.sqrt(model.pair.effective_mass / model.mean_stiffness)
+    omega_sum = op.speed * (1 + model.pair.pinion.teeth / model.pair.gear.teeth)
+    total = 0.0
+    for i, s in enumerate(_GAUSS):
+        x = (2 * s**3 - 3 * s**2 + 1) * xa + (s**3 - 2 * s**2 + s) * va \
+            + (-2 * s**3 + 3 * s**2) * xb + (s**3 - s**2) * vb
+        dx = ((6 * s**2 - 6 * s) * xa + (3 * s**2 - 4 * s + 1) * va
+              + (-6 * s**2 + 6 * s) * xb + (3 * s**2 - 2 * s) * vb) / h
+        delta, rate = x * xs, dx * xs / tc
+        k = loss.k[i]
+        normal = k * (delta[:, None] - loss.e[i]) + damping * k * (rate[:, None]
+                                                                   - loss.de[i] / tc)
+        power = op.mu * jnp.sum(jnp.abs(normal) * loss.arm[i], -1) * omega_sum
+        total = total + 0.5 * jnp.sum(h * power)
+    return total
+
+
+def efficiency(model: DTEModel, op: Operating, loss_w) -> Array:
+    """``1 - loss / (T_1 Omega_1)``."""
+    return 1.0 - loss_w / (op.torque * op.speed)
+
+
+def iso_loss_factor(pair) -> float:
+    """ISO/TR 14179-2 tooth loss factor ``H_V`` of a spur pair (Ohlendorf's expression)."""
+    u = pair.gear.teeth / pair.pinion.teeth
+    pb = float(pair.base_pitch)
+    eps1 = (float(pair.s_D) - float(pair.s_P)) / pb
+    eps2 = (float(pair.s_P) - float(pair.s_A)) / pb
+    eps = float(pair.contact_ratio)
+    return math.pi * (u + 1) / (pair.pinion.teeth * u) * (1 - eps + eps1**2 + eps2**2)
+
+
+_loss_jit = eqx.filter_jit(loss_coefficients)
+
+
+@eqx.filter_jit
+def _solve_loss(model, op, coef, loss):
+    from .periodic import steady_state
+
+    return mean_power_loss(model, op, coef, loss, steady_state(model, op, coef))
+
+
+def mesh_power_loss(model: DTEModel, op: Operating, samples_per_cycle: int = 256,
+                    substeps: int | None = None) -> tuple[float, float]:
+    """``(mean mesh friction power loss (W), mesh efficiency)`` of the linear periodic steady
+    state at one operating point (the module docstring gives the method and its accuracy)."""
+    from .periodic import coefficients_jit, make_grid
+
+    grid = make_grid(model, op.speed, samples_per_cycle, substeps, op.mu, op.zeta)
+    coef = coefficients_jit(model, grid)
+    power = float(_solve_loss(model, op, coef, _loss_jit(model, coef)))
+    return power, float(efficiency(model, op, power))
+
+
+def sampled_power_loss(model: DTEModel, op: Operating, tau, drive, back=None,
+                       back_tau=None) -> float:
+    """Mean of ``sum mu |N_j| v_j`` over equally spaced samples of whole periods (W): the
+    rectangle rule, for responses known only at samples (the nonlinear mesh). For continuous
+    loads (LTCA stiffness) it agrees with :func:`mesh_power_loss` to about 2e-6 at 256 samples
+    per cycle (NASA-ART, 3000 rpm); where loads jump (ideal stiffness) the error is of the
+    order of one sample interval's share of the loss.
+
+    ``drive``: per-slot drive-side loads at phases ``tau``; ``back``: back-side loads at the
+    mirrored phases ``back_tau``.
+    """
+    import numpy as np
+
+    pair = model.pair
+    s_p = float(pair.s_A + pair.pitch_point_roll * pair.base_pitch)
+    omega_sum = float(op.speed) * (1 + pair.pinion.teeth / pair.gear.teeth)
+    s = np.asarray(model.slot_terms(jnp.asarray(tau))["s"])
+    power = np.sum(np.abs(np.asarray(drive)) * np.abs(s - s_p), -1)
+    if back is not None:
+        sb = np.asarray(model.slot_terms(jnp.asarray(back_tau))["s"])
+        power = power + np.sum(np.abs(np.asarray(back)) * np.abs(sb - s_p), -1)
+    return float(op.mu) * omega_sum * float(np.mean(power))
