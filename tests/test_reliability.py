@@ -219,17 +219,23 @@ def test_lists_sorted_deduplicated_and_lock(tmp_path):
 
 def test_interrupt_leaves_nothing(tmp_path):
     env = {**os.environ, "GEARJAX_CACHE_DIR": str(tmp_path / "cache")}
+    # a shell's background job (CI may run us as one) inherits SIGINT ignored, and Python
+    # keeps an ignored SIGINT: give the child the default disposition, as a terminal would
     proc = subprocess.Popen(
         [sys.executable, "-m", "gearjax.cli", "sweep", "--speed-rpm", "1000:15000:50",
          "--out", "sw"], cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-        text=True)
-    deadline = time.time() + 60
-    while time.time() < deadline and not (tmp_path / ".sw.gearjax-lock").exists():
-        time.sleep(0.2)
-    assert (tmp_path / ".sw.gearjax-lock").exists(), "the sweep never took its folder"
-    time.sleep(2.0)
-    proc.send_signal(signal.SIGINT)
-    out, err = proc.communicate(timeout=180)
+        text=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    try:
+        deadline = time.time() + 60
+        while time.time() < deadline and not (tmp_path / ".sw.gearjax-lock").exists():
+            time.sleep(0.2)
+        assert (tmp_path / ".sw.gearjax-lock").exists(), "the sweep never took its folder"
+        time.sleep(2.0)
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=180)
+    finally:
+        proc.kill()
+        proc.wait()
     assert proc.returncode == 130, err[-2000:]
     assert "Traceback" not in err
     assert err.strip().splitlines()[-1].startswith("gearjax: interrupted"), err[-500:]
