@@ -220,11 +220,12 @@ def test_lists_sorted_deduplicated_and_lock(tmp_path):
 def test_interrupt_leaves_nothing(tmp_path):
     env = {**os.environ, "GEARJAX_CACHE_DIR": str(tmp_path / "cache")}
     # a shell's background job (CI may run us as one) inherits SIGINT ignored, and Python
-    # keeps an ignored SIGINT: give the child the default disposition, as a terminal would
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "gearjax.cli", "sweep", "--speed-rpm", "1000:15000:50",
-         "--out", "sw"], cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-        text=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    # keeps an ignored SIGINT: the child restores Python's handler, as under a terminal
+    launch = ("import runpy, signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler);"
+              " sys.argv = ['gearjax', 'sweep', '--speed-rpm', '1000:15000:50', '--out', 'sw'];"
+              " runpy.run_module('gearjax.cli', run_name='__main__')")
+    proc = subprocess.Popen([sys.executable, "-c", launch], cwd=tmp_path, env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.time() + 60
         while time.time() < deadline and not (tmp_path / ".sw.gearjax-lock").exists():
