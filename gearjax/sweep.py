@@ -22,7 +22,7 @@ import numpy as np
 import xarray as xr
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
-from .dynamics.efficiency import loss_coefficients, mean_power_loss
+from .dynamics.efficiency import efficiency, loss_coefficients, mean_power_loss
 from .dynamics.model import DTEModel, Operating, check_operating
 from .dynamics.periodic import coefficients_jit, make_grid, steady_state
 from .dynamics.post import order_amplitudes
@@ -48,7 +48,7 @@ def _batch(model: DTEModel, coef, loss, speed, torque, mu, zeta, orders: int):
         "floquet_multiplier_abs": jnp.abs(ss.multipliers),
         "stable": ss.stable,
         "mesh_power_loss_w": power,
-        "efficiency": 1.0 - power / (torque * speed),
+        "efficiency": efficiency(model, Operating(speed, torque, mu, zeta), power),
     }
 
 

@@ -196,7 +196,7 @@ def fmt(value) -> str:
     return str(value)
 
 
-def print_summary(summary: dict, as_json: bool, units: dict | None = None) -> None:
+def print_summary(summary: dict, as_json: bool) -> None:
     if as_json:
         print(json.dumps(summary, indent=2))
         return

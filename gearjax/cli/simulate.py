@@ -95,6 +95,7 @@ def _check_march(args, n) -> None:
 
 def run(args) -> None:
     from ..dynamics import DTEModel
+    from ..dynamics.efficiency import efficiency
     from ..dynamics.post import dte_statistics, order_amplitudes
 
     check_outputs(args)
@@ -130,7 +131,7 @@ def run(args) -> None:
         "order_amplitude_m": {str(k + 1): float(a) for k, a in
                               enumerate(order_amplitudes(cycle, min(10, n // 2 - 1)))},
         "mesh_power_loss_w": power,
-        "efficiency": 1.0 - power / (float(op.torque) * float(op.speed)),
+        "efficiency": float(efficiency(model, op, power)),
     }
     summary.update(extra)
     if extra.get("contact_loss") and extra.get("contact") == "linear":
@@ -162,8 +163,11 @@ def _force_columns(labels, time, phase, dte, rate, normal, friction, back=None):
 
 def _linear(args, model, op, n):
     from ..dynamics import march, pair_forces, periodic_response
+    from ..dynamics.efficiency import mesh_power_loss
+    from ..dynamics.periodic import make_grid
 
-    periodic = periodic_response(model, op, n)
+    grid = make_grid(model, op.speed, n, None, op.mu, op.zeta)  # one grid for both solves
+    periodic = periodic_response(model, op, n, grid=grid)
     if args.method == "march":
         res = march(model, op, cycles=args.cycles, samples_per_cycle=n)
         cycle = np.asarray(res.dte)[-n - 1:-1]
@@ -176,9 +180,7 @@ def _linear(args, model, op, n):
     columns = _force_columns(slot_labels(model.stiffness), time, phase, dte, rate,
                              np.asarray(forces["normal"]), np.asarray(forces["friction"]))
     mags = np.abs(np.asarray(periodic.multipliers))
-    from ..dynamics.efficiency import mesh_power_loss
-
-    extra = {"contact": "linear", "_power": mesh_power_loss(model, op, n)[0],
+    extra = {"contact": "linear", "_power": mesh_power_loss(model, op, grid=grid)[0],
              "floquet_multipliers_abs": [float(a) for a in mags],
              "stable": bool(periodic.stable),
              "contact_loss": bool(np.min(np.asarray(periodic.dte)) <= 0)}

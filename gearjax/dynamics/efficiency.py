@@ -30,8 +30,15 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array
 
-from .model import DTEModel, Operating, equation_coefficients
-from .periodic import CycleCoefficients, SteadyState, _expm_taylor, _magnus_step
+from .grid import PhaseGrid
+from .model import DTEModel, Operating
+from .periodic import (
+    CycleCoefficients,
+    SteadyState,
+    _expm_taylor,
+    _magnus_step,
+    gauss_coefficients,
+)
 
 _GAUSS = (0.5 - math.sqrt(3) / 6, 0.5 + math.sqrt(3) / 6)
 
@@ -52,17 +59,17 @@ def loss_coefficients(model: DTEModel, coef: CycleCoefficients) -> LossCoefficie
     start, h = grid.start.reshape(-1), grid.h.reshape(-1)
     tau = jnp.stack([start + g * h for g in _GAUSS])
     t = model.slot_terms(tau)
-    s_p = model.pair.s_A + model.pair.pitch_point_roll * model.pair.base_pitch
-    return LossCoefficients(k=t["k"], e=t["e"], de=t["de"], arm=jnp.abs(t["s"] - s_p))
+    return LossCoefficients(k=t["k"], e=t["e"], de=t["de"], arm=jnp.abs(t["s"] - model.pair.s_P))
+
+
+def sliding_rate(pair, speed):
+    """``Omega_1 + Omega_2`` (rad/s): the sliding velocity is this times ``|s - s_P|``."""
+    return speed * (1 + pair.pinion.teeth / pair.gear.teeth)
 
 
 def _substep_states(model: DTEModel, op: Operating, coef: CycleCoefficients, x0, v0):
     """Normalised state ``(xi, dxi/dtau)`` at every substep edge, from ``(x0, v0)`` at 0."""
-    r = model.frequency_ratio(op.speed)
-    inv_xs = 1.0 / model.static_deflection(op.torque)
-    sums = (coef.b0, coef.b1, coef.p0, coef.p1, coef.q0, coef.q1)
-    c1, c2 = (equation_coefficients(tuple(x[i] for x in sums), r, op.mu, op.zeta, inv_xs,
-                                    model.friction_on_elastic_only) for i in (0, 1))
+    c1, c2 = gauss_coefficients(model, op, coef)
     steps = tuple(s.reshape(-1) for s in _expm_taylor(_magnus_step(coef.grid.h, c1, c2)))
 
     def step(state, e):
@@ -85,7 +92,7 @@ def mean_power_loss(model: DTEModel, op: Operating, coef: CycleCoefficients,
     h = coef.grid.h.reshape(-1)
     xa, xb, va, vb = xe[:-1], xe[1:], ve[:-1] * h, ve[1:] * h
     damping = 2 * op.zeta * jnp.sqrt(model.pair.effective_mass / model.mean_stiffness)
-    omega_sum = op.speed * (1 + model.pair.pinion.teeth / model.pair.gear.teeth)
+    omega_sum = sliding_rate(model.pair, op.speed)
     total = 0.0
     for i, s in enumerate(_GAUSS):
         x = (2 * s**3 - 3 * s**2 + 1) * xa + (s**3 - 2 * s**2 + s) * va \
@@ -127,12 +134,15 @@ def _solve_loss(model, op, coef, loss):
 
 
 def mesh_power_loss(model: DTEModel, op: Operating, samples_per_cycle: int = 256,
-                    substeps: int | None = None) -> tuple[float, float]:
+                    substeps: int | None = None, grid: PhaseGrid | None = None
+                    ) -> tuple[float, float]:
     """``(mean mesh friction power loss (W), mesh efficiency)`` of the linear periodic steady
-    state at one operating point (the module docstring gives the method and its accuracy)."""
+    state at one operating point (the module docstring gives the method and its accuracy);
+    ``grid``: the phase grid a caller already built for this point."""
     from .periodic import coefficients_jit, make_grid
 
-    grid = make_grid(model, op.speed, samples_per_cycle, substeps, op.mu, op.zeta)
+    if grid is None:
+        grid = make_grid(model, op.speed, samples_per_cycle, substeps, op.mu, op.zeta)
     coef = coefficients_jit(model, grid)
     power = float(_solve_loss(model, op, coef, _loss_jit(model, coef)))
     return power, float(efficiency(model, op, power))
@@ -151,9 +161,8 @@ def sampled_power_loss(model: DTEModel, op: Operating, tau, drive, back=None,
     """
     import numpy as np
 
-    pair = model.pair
-    s_p = float(pair.s_A + pair.pitch_point_roll * pair.base_pitch)
-    omega_sum = float(op.speed) * (1 + pair.pinion.teeth / pair.gear.teeth)
+    s_p = float(model.pair.s_P)
+    omega_sum = float(sliding_rate(model.pair, op.speed))
     s = np.asarray(model.slot_terms(jnp.asarray(tau))["s"])
     power = np.sum(np.abs(np.asarray(drive)) * np.abs(s - s_p), -1)
     if back is not None:

@@ -240,13 +240,19 @@ def make_grid(model: DTEModel, speeds, samples_per_cycle: int = 256,
     return build_grid(model.jump_phases(), samples_per_cycle, substeps)
 
 
-def steady_state(model: DTEModel, op: Operating, coef: CycleCoefficients) -> SteadyState:
-    """Normalised periodic steady state for one (scalar) operating point; jittable."""
+def gauss_coefficients(model: DTEModel, op: Operating, coef: CycleCoefficients):
+    """``(alpha, gamma, phi)`` at the two Gauss points of every substep, for one operating
+    point: what the substep maps are built from."""
     r = model.frequency_ratio(op.speed)
     inv_xs = 1.0 / model.static_deflection(op.torque)
     sums = (coef.b0, coef.b1, coef.p0, coef.p1, coef.q0, coef.q1)
-    c1, c2 = (equation_coefficients(tuple(x[i] for x in sums), r, op.mu, op.zeta, inv_xs,
-                                    model.friction_on_elastic_only) for i in (0, 1))
+    return tuple(equation_coefficients(tuple(x[i] for x in sums), r, op.mu, op.zeta, inv_xs,
+                                       model.friction_on_elastic_only) for i in (0, 1))
+
+
+def steady_state(model: DTEModel, op: Operating, coef: CycleCoefficients) -> SteadyState:
+    """Normalised periodic steady state for one (scalar) operating point; jittable."""
+    c1, c2 = gauss_coefficients(model, op, coef)
     maps = cycle_map(coef.grid.h, c1, c2)
     damping_integral = -jnp.sum(0.5 * coef.grid.h * (c1[1] + c2[1]))  # int 2 zeta r a dtau
     return _steady_from_maps(maps, damping_integral)
