@@ -7,7 +7,9 @@ Layout (``README.md`` gives the full key list)::
                 backlash (optional: normal backlash along the line of action, for the
                 nonlinear mesh; default from the tooth thicknesses and centre distance)
     [pinion]    teeth, outside_diameter, root_diameter, face_width, rim_diameter, inertia,
-                tooth_thickness | profile_shift (optional), mass (optional, not used)
+                tooth_thickness | profile_shift (optional), mass and bearing_stiffness_loa,
+                bearing_stiffness_oloa, bearing_damping_ratio | bearing_damping_loa,
+                bearing_damping_oloa (optional: the six-DOF model, --dof 6)
     [gear]      same keys as [pinion]
     [material]  youngs_modulus, poisson_ratio, density (optional, not used)
     [operating] input_torque (optional default torque)
@@ -40,6 +42,10 @@ _GEAR_KEYS = {
 _GEAR_OPTIONAL = {"tooth_thickness": "length", "profile_shift": "dimensionless", "mass": "mass",
                   "tip_relief": "length", "tip_relief_start_diameter": "length",
                   "tip_relief_shape": None}
+_BEARING_KEYS = {"bearing_stiffness_loa": "stiffness", "bearing_stiffness_oloa": "stiffness",
+                 "bearing_damping_ratio": "dimensionless", "bearing_damping_loa": "damping",
+                 "bearing_damping_oloa": "damping"}
+"""Optional per-gear keys of the six-DOF model (with ``mass``)."""
 _RELIEF_SHAPES = {"linear": 1, "parabolic": 2}
 _SECTIONS = {"name", "mesh", "pinion", "gear", "material", "operating"}
 
@@ -53,6 +59,40 @@ class PairFile:
     source: str = ""
     relief: dict | None = None  # per gear: {"amount", "start_diameter", "exponent"} (SI)
     backlash: float | None = None  # normal backlash along the line of action (m), if given
+    supports: dict | None = None  # per gear: mass and the bearing keys given (SI)
+
+    def bearings(self, stiffness: float | None = None):
+        """The six-DOF :class:`~gearjax.dynamics.six_dof.Bearings` from the file's ``mass`` and
+        ``bearing_*`` keys; ``stiffness`` (N/m) overrides both directions of both bearings.
+
+        Per gear: ``bearing_stiffness_oloa`` defaults to ``bearing_stiffness_loa``; damping is
+        ``bearing_damping_ratio`` or explicit ``bearing_damping_loa`` (default 0) and
+        ``bearing_damping_oloa`` (default the LOA value).
+        """
+        from .dynamics.six_dof import make_bearings
+
+        need = ("mass",) + (() if stiffness is not None else ("bearing_stiffness_loa",))
+        sup = {g: (self.supports or {}).get(g, {}) for g in ("pinion", "gear")}
+        for label in sup:
+            for key in need:
+                if key not in sup[label]:
+                    hint = " (or give --bearing-stiffness)" if key != "mass" else ""
+                    raise GearInputError(f"{label}.{key}", None, "is needed by the six-DOF "
+                                         f"model (--dof 6): add it to the gear file{hint}")
+        cols = {key: [] for key in ("m", "ky", "kx", "ratio", "cy", "cx")}
+        for v in sup.values():
+            ky = stiffness if stiffness is not None else v["bearing_stiffness_loa"]
+            kx = stiffness if stiffness is not None else v.get("bearing_stiffness_oloa", ky)
+            cy = v.get("bearing_damping_loa", 0.0)
+            for key, val in (("m", v["mass"]), ("ky", ky), ("kx", kx),
+                             ("ratio", v.get("bearing_damping_ratio")), ("cy", cy),
+                             ("cx", v.get("bearing_damping_oloa", cy))):
+                cols[key].append(val)
+        if any(r is not None for r in cols["ratio"]):
+            return make_bearings(cols["m"], cols["ky"], cols["kx"],
+                                 damping_ratio=[r or 0.0 for r in cols["ratio"]])
+        return make_bearings(cols["m"], cols["ky"], cols["kx"], damping_loa=cols["cy"],
+                             damping_oloa=cols["cx"])
 
     def tip_relief(self):
         """(pinion, gear) :class:`~gearjax.stiffness.TipRelief` (none where not given)."""
@@ -107,6 +147,8 @@ _RANGES = {
     "mass": (1e-9, 1e7, "kg"),
     "density": (10.0, 1e5, "kg/m^3"),
     "torque": (1e-6, 1e9, "N m"),
+    "stiffness": (1e3, 1e16, "N/m"),
+    "damping": (1e-6, 1e10, "N s/m"),
 }
 """Physically sensible magnitudes of gear-file values (SI): from a watch gear to a mill gear.
 Values outside are refused before any work, so a typo cannot ask for terabytes."""
@@ -184,10 +226,10 @@ def parse_pair(data: dict, source: str = "", default_name: str = "gear pair") ->
             raise GearInputError("mesh.backlash", mesh["backlash"], "must be >= 0 (normal "
                                  "backlash along the line of action)")
 
-    gears, relief = {}, {}
+    gears, relief, supports = {}, {}, {}
     for label in ("pinion", "gear"):
         section = _section(data, label)
-        _no_unknown(label, section, set(_GEAR_KEYS) | set(_GEAR_OPTIONAL))
+        _no_unknown(label, section, set(_GEAR_KEYS) | set(_GEAR_OPTIONAL) | set(_BEARING_KEYS))
         values = {}
         for key, dim in _GEAR_KEYS.items():
             raw = _required(label, section, key)
@@ -197,7 +239,19 @@ def parse_pair(data: dict, source: str = "", default_name: str = "gear pair") ->
         for key, dim in _GEAR_OPTIONAL.items():
             if key in section and dim is not None:
                 values[key] = _value(f"{label}.{key}", section[key], dim)
-        values.pop("mass", None)  # informational only: the torsional model uses the inertia
+        sup = {key: _value(f"{label}.{key}", section[key], dim)
+               for key, dim in _BEARING_KEYS.items() if key in section}
+        if "bearing_damping_ratio" in sup and not 0 <= sup["bearing_damping_ratio"] <= 10:
+            raise GearInputError(f"{label}.bearing_damping_ratio", section[
+                "bearing_damping_ratio"], "must lie in 0 ... 10")
+        if "bearing_damping_ratio" in sup and ("bearing_damping_loa" in sup
+                                               or "bearing_damping_oloa" in sup):
+            raise GearInputError(f"{label}.bearing_damping_ratio", section[
+                "bearing_damping_ratio"], "give either bearing_damping_ratio or "
+                "bearing_damping_loa/_oloa, not both")
+        if "mass" in values:  # the torsional model uses the inertia; the six-DOF one the mass
+            sup["mass"] = values.pop("mass")
+        supports[label] = sup
         relief[label] = _relief(label, section, values)
         gears[label] = values
 
@@ -232,7 +286,7 @@ def parse_pair(data: dict, source: str = "", default_name: str = "gear pair") ->
                                      f"must lie between the base diameter {2 * rb:.6g} m and the "
                                      f"outside diameter {2 * ra:.6g} m")
     return PairFile(pair=pair, input_torque=torque, source=source, relief=relief,
-                    backlash=backlash_loa)
+                    backlash=backlash_loa, supports=supports)
 
 
 def _relief(label: str, section: dict, values: dict) -> dict | None:

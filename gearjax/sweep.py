@@ -52,6 +52,40 @@ def _batch(model: DTEModel, coef, loss, speed, torque, mu, zeta, orders: int):
     }
 
 
+@eqx.filter_jit
+def _batch6_jit(model, coef, speed, torque, mu, zeta, orders: int):
+    from .dynamics import six_dof
+
+    op = Operating(speed, torque, mu, zeta)
+    ss = six_dof.steady_state(model, op, coef)
+    hist = six_dof.responses(model, op, coef, ss.x)
+    out = {"phi": ss.phi, "dte_m": hist["dte_m"], "torsional_te_m": hist["torsional_te_m"],
+           "order_amplitude_m": order_amplitudes(hist["dte_m"], orders),
+           "mesh_power_loss_w": hist["mesh_power_loss_w"]}
+    for name in six_dof.FORCES:
+        out[f"{name}_n"] = hist[f"{name}_n"]
+        out[f"{name}_order_amplitude_n"] = order_amplitudes(hist[f"{name}_n"], orders)
+    out["efficiency"] = efficiency(model.mesh, op, hist["mesh_power_loss_w"])
+    return out
+
+
+def _batch6(model, coef, speed, torque, mu, zeta, orders: int):
+    """The six-DOF steady states of a chunk: DTE, forces, their orders, loss, stability (the
+    multipliers on the host: :func:`~gearjax.dynamics.six_dof.floquet`)."""
+    from .dynamics import six_dof
+
+    out = {k: np.asarray(v) for k, v in
+           _batch6_jit(model, coef, speed, torque, mu, zeta, orders).items()}
+    lam, stable = six_dof.floquet(out.pop("phi"))
+    out["floquet_multiplier_abs"] = np.abs(lam)
+    out["stable"] = stable
+    for key, val in out.items():
+        if key not in ("floquet_multiplier_abs", "stable"):
+            mask = stable.reshape(stable.shape + (1,) * (val.ndim - 1))
+            out[key] = np.where(mask, val, np.nan)
+    return out
+
+
 _loss_jit = eqx.filter_jit(loss_coefficients)
 
 
@@ -91,6 +125,7 @@ def sweep(
     substeps: int | None = None,
     progress: bool = True,
     devices: Sequence[jax.Device] | None = None,
+    bearings=None,
 ) -> xr.Dataset:
     """Periodic steady-state DTE over a grid of operating points.
 
@@ -105,6 +140,8 @@ def sweep(
         chunk_size: points per batch (bounds memory: about 100 kB per point at the default
             grid); rounded up to a multiple of the device count.
         devices: devices to shard over (default all of ``jax.devices()``).
+        bearings: :class:`~gearjax.dynamics.six_dof.Bearings` for the six-DOF pair
+            (translations along and off the line of action); ``None``: the single-DOF model.
 
     Returns:
         Dataset with dims ``(torque_n_m, damping_ratio, mu, speed_rpm, phase | order |
@@ -113,7 +150,10 @@ def sweep(
         ``order_amplitude_m``, ``dte_ptp_m``, ``dte_mean_m``, ``dte_rms_m``,
         ``floquet_multiplier_abs``, ``stable`` (False: parametrically unstable, DTE NaN) and
         ``contact_loss`` (True: the steady-state DTE reaches zero, so the teeth would separate,
-        which this linear model cannot represent: such values are not physical).
+        which this linear model cannot represent: such values are not physical),
+        ``mesh_power_loss_w`` and ``efficiency``. With ``bearings`` also ``torsional_te_m``
+        and, for each force of :data:`~gearjax.dynamics.six_dof.FORCES`, ``<force>_n``
+        (phase), ``<force>_ptp_n`` and ``<force>_order_amplitude_n``.
     """
     speeds, mus, zetas, torques = grid_values(speed_rpm, mu, damping_ratio, torque)
     devices = list(devices or jax.devices())
@@ -133,9 +173,16 @@ def sweep(
         for t in torques:
             m = model(float(t)) if callable(model) and not isinstance(model, DTEModel) else model
             models.append(m)
-            grid = make_grid(m, omega, samples_per_cycle, substeps, mus, zetas)
-            coef = coefficients_jit(m, grid)
-            loss = _loss_jit(m, coef)
+            if bearings is None:
+                grid = make_grid(m, omega, samples_per_cycle, substeps, mus, zetas)
+                coef = coefficients_jit(m, grid)
+                loss = _loss_jit(m, coef)
+            else:
+                from .dynamics import six_dof
+
+                m6 = six_dof.SixDOFModel(m, bearings)
+                grid = six_dof.make_grid(m6, omega, samples_per_cycle, substeps, mus, zetas)
+                coef = six_dof.coefficients_jit(m6, grid)
             per_torque: dict[str, list[np.ndarray]] = {}
             for c in range(n_chunks):
                 sl = slice(c * chunk, (c + 1) * chunk)
@@ -144,7 +191,8 @@ def sweep(
                 cols = [np.concatenate([a, np.full(pad, a[-1])]) for a in cols]
                 sp, mu_c, ze = (_sharded(a, sharding) for a in cols)
                 tq = _sharded(np.full(chunk, t), sharding)
-                res = _batch(m, coef, loss, sp, tq, mu_c, ze, orders)
+                res = (_batch(m, coef, loss, sp, tq, mu_c, ze, orders) if bearings is None
+                       else _batch6(m6, coef, sp, tq, mu_c, ze, orders))
                 for key, val in res.items():
                     per_torque.setdefault(key, []).append(np.asarray(val)[:chunk - pad])
                 bar.update(1)
@@ -154,7 +202,7 @@ def sweep(
     finally:  # a closed bar ends its line, so an interrupt message is last
         bar.close()
     return _dataset(models[0], {k: np.stack(v) for k, v in out.items()}, torques, zetas, mus,
-                    speeds, samples_per_cycle, orders, grid.substeps, len(devices))
+                    speeds, samples_per_cycle, orders, grid.substeps, len(devices), bearings)
 
 
 class _NoBar:
@@ -173,7 +221,8 @@ def _progress(enabled: bool, total: int):
     return tqdm(total=total, desc="sweep", unit="chunk")
 
 
-def _dataset(model, out, torques, zetas, mus, speeds, m, orders, substeps, n_devices):
+def _dataset(model, out, torques, zetas, mus, speeds, m, orders, substeps, n_devices,
+             bearings=None):
     from . import __version__
 
     dims = ["torque_n_m", "damping_ratio", "mu", "speed_rpm"]
@@ -192,7 +241,7 @@ def _dataset(model, out, torques, zetas, mus, speeds, m, orders, substeps, n_dev
         "dte_mean_m": (dims, stats["dte_mean_m"], "m", "mean DTE"),
         "dte_rms_m": (dims, stats["dte_rms_m"], "m", "RMS of the DTE about its mean"),
         "floquet_multiplier_abs": (dims + ["multiplier"], out["floquet_multiplier_abs"], "1",
-                                   "moduli of the two Floquet multipliers"),
+                                   "moduli of the Floquet multipliers"),
         "stable": (dims, out["stable"], "1", "no Floquet multiplier outside the unit circle"),
         "solver_failed": (dims, ~np.all(np.isfinite(out["floquet_multiplier_abs"]), -1), "1",
                           "the cycle map overflowed (non-finite multipliers): no verdict"),
@@ -204,6 +253,9 @@ def _dataset(model, out, torques, zetas, mus, speeds, m, orders, substeps, n_dev
                                           "mean mesh friction power loss, sum mu |N_j| v_j")
         variables["efficiency"] = (dims, out["efficiency"], "1",
                                    "mesh efficiency 1 - loss / (T_1 Omega_1)")
+    if bearings is not None:
+        variables.update(_six_dof_variables(out, dims))
+    n_mult = out["floquet_multiplier_abs"].shape[-1]
     pair = model.pair
     mesh_hz = speeds / 60 * pair.pinion.teeth
     ds = xr.Dataset(
@@ -218,7 +270,8 @@ def _dataset(model, out, torques, zetas, mus, speeds, m, orders, substeps, n_dev
             "phase": ("phase", np.arange(m) / m, {"units": "1", "long_name": "mesh phase t/t_c"}),
             "order": ("order", np.arange(1, orders + 1),
                       {"units": "1", "long_name": "mesh order n (frequency n f_m)"}),
-            "multiplier": ("multiplier", [0, 1], {"long_name": "Floquet multiplier index"}),
+            "multiplier": ("multiplier", np.arange(n_mult),
+                           {"long_name": "Floquet multiplier index"}),
             "mesh_frequency_hz": ("speed_rpm", mesh_hz, {"units": "Hz",
                                                          "long_name": "mesh frequency f_m"}),
         },
@@ -252,8 +305,45 @@ def _dataset(model, out, torques, zetas, mus, speeds, m, orders, substeps, n_dev
         "pinion_inertia_kg_m2": float(pair.pinion.inertia),
         "gear_inertia_kg_m2": float(pair.gear.inertia),
     })
+    attrs["degrees_of_freedom"] = 1 if bearings is None else 6
+    if bearings is not None:
+        attrs["solver"] = "exact periodic steady state, Magnus-4 over one mesh cycle, 10 states"
+        for i, label in enumerate(("pinion", "gear")):
+            attrs[f"{label}_mass_kg"] = float(bearings.mass[i])
+            for key, arr in (("bearing_stiffness_loa_n_per_m", bearings.stiffness_loa),
+                             ("bearing_stiffness_oloa_n_per_m", bearings.stiffness_oloa),
+                             ("bearing_damping_loa_n_s_per_m", bearings.damping_loa),
+                             ("bearing_damping_oloa_n_s_per_m", bearings.damping_oloa)):
+                attrs[f"{label}_{key}"] = float(arr[i])
     ds.attrs.update({k: (str(v) if isinstance(v, str) else v) for k, v in attrs.items()})
     return ds
+
+
+_FORCE_NAMES = {
+    "mesh_force": "dynamic mesh force sum_j N_j (along the line of action, on the gear)",
+    "friction_force": "friction force mu sum_j sigma_j N_j on the pinion (off the line of "
+                      "action, +e)",
+    "pinion_bearing_loa": "force of its bearing on the pinion along the line of action (+n)",
+    "pinion_bearing_oloa": "force of its bearing on the pinion off the line of action (+e)",
+    "gear_bearing_loa": "force of its bearing on the gear along the line of action (+n)",
+    "gear_bearing_oloa": "force of its bearing on the gear off the line of action (+e)",
+}
+
+
+def _six_dof_variables(out, dims):
+    te = out["torsional_te_m"]
+    variables = {"torsional_te_m": (dims + ["phase"], te, "m", "torsional transmission error "
+                                    "r_b1 theta_1 - r_b2 theta_2 (what encoders see)"),
+                 "torsional_te_ptp_m": (dims, te.max(-1) - te.min(-1), "m",
+                                        "peak-to-peak torsional transmission error")}
+    for name, long in _FORCE_NAMES.items():
+        f = out[f"{name}_n"]
+        variables[f"{name}_n"] = (dims + ["phase"], f, "N", long)
+        variables[f"{name}_ptp_n"] = (dims, f.max(-1) - f.min(-1), "N", "peak-to-peak " + long)
+        variables[f"{name}_order_amplitude_n"] = (dims + ["order"],
+                                                  out[f"{name}_order_amplitude_n"], "N",
+                                                  "amplitude of mesh order n of the " + long)
+    return variables
 
 
 def netcdf_bytes(ds: xr.Dataset) -> bytes:

@@ -60,18 +60,25 @@ def cycle_coefficients(model: DTEModel, grid: PhaseGrid, degree: int | None = 16
     """
     if degree is None:
         return CycleCoefficients(grid, *slot_sums(model, grid.gauss))
+    return CycleCoefficients(grid, *at_gauss_points(lambda tau: slot_sums(model, tau), grid,
+                                                    degree))
+
+
+def at_gauss_points(fn, grid: PhaseGrid, degree: int = 16) -> tuple[Array, ...]:
+    """A tuple of smooth-piecewise functions of the phase, ``fn(tau) -> (f_1, f_2, ...)``, at
+    the grid's Gauss points (each ``(2, M, q)``), by Chebyshev interpolation of ``degree`` on
+    every smooth piece from ``degree + 1`` evaluations per piece."""
     breaks = jnp.asarray(grid.pieces)
     lo, hi = breaks[:-1], breaks[1:]
     n = degree + 1
     x_nodes = np.cos(np.pi * (np.arange(n) + 0.5) / n)  # Chebyshev points of the first kind
     nodes = 0.5 * (hi - lo)[:, None] * x_nodes + 0.5 * (hi + lo)[:, None]  # (S, n)
-    sums = slot_sums(model, nodes)
+    values = fn(nodes)
     # coefficients: c_k = (2 - [k == 0]) / n * sum_i f(x_i) T_k(x_i)
     t_mat = np.cos(np.outer(np.arange(n), np.pi * (np.arange(n) + 0.5) / n)) * 2 / n
     t_mat[0] /= 2
-    coeffs = [jnp.asarray(f) @ t_mat.T for f in sums]  # each (S, n)
-    values = [_clenshaw(c[grid.piece_index], grid.piece_x) for c in coeffs]
-    return CycleCoefficients(grid, *values)
+    coeffs = [jnp.asarray(f) @ t_mat.T for f in values]  # each (S, n)
+    return tuple(_clenshaw(c[grid.piece_index], grid.piece_x) for c in coeffs)
 
 
 def _clenshaw(c, x):
