@@ -84,16 +84,29 @@ def _mark_contact_loss(ax, ds, mu=None):
         ax.legend(loc="upper left", fontsize=8)
 
 
-def order_map(ds, mu, ax=None, vmin=None, vmax=None):
-    """Order vs pinion rpm colormap of log10 DTE order amplitude (the paper's Figs. 8, 10)."""
+def _what(variable):
+    """(quantity, unit) of an order-amplitude variable: the DTE or a force of the six-DOF
+    sweep (``<force>_order_amplitude_n``)."""
+    if variable == "order_amplitude_m":
+        return "DTE", "m"
+    return variable.removesuffix("_order_amplitude_n").replace("_", " "), "N"
+
+
+def order_map(ds, mu, ax=None, vmin=None, vmax=None, variable="order_amplitude_m"):
+    """Order vs pinion rpm colormap of log10 order amplitude of the DTE (the paper's Figs. 8,
+    10) or of a six-DOF force (``variable``, e.g. ``pinion_bearing_oloa_order_amplitude_n``)."""
     ax = _axes(ax)
-    amp = ds["order_amplitude_m"].sel(mu=mu)
+    what, unit = _what(variable)
+    amp = ds[variable].sel(mu=mu)
     mesh = ax.pcolormesh(ds.speed_rpm, ds.order, _log10(amp).T, shading="nearest",
                          cmap="viridis", vmin=vmin, vmax=vmax)
-    ax.figure.colorbar(mesh, ax=ax, label="log10(DTE amplitude / m)")
+    ax.figure.colorbar(mesh, ax=ax, label=f"log10({what} amplitude / {unit})")
+    if not np.isfinite(_log10(amp)).any():
+        ax.text(0.5, 0.5, f"no {what} at mu = {mu:g}", transform=ax.transAxes, ha="center")
     ax.set_xlabel("pinion speed (rpm)")
     ax.set_ylabel("mesh order")
-    ax.set_title(_title(ds, f"order vs rpm, mu = {mu:g}"), fontsize=9)
+    ax.set_title(_title(ds, f"{what if what != 'DTE' else ''} order vs rpm, mu = {mu:g}"
+                        .strip()), fontsize=9)
     _mark_contact_loss(ax, ds, mu)
     return ax
 
@@ -138,11 +151,14 @@ def waterfall(ds, mu, ax=None):
     return ax
 
 
-def difference_map(ds, mu, reference_mu=0.0, kind="order", ax=None):
-    """``log10(delta_mu / delta_ref)`` per mesh order (Fig. 12) or frequency (Fig. 13)."""
+def difference_map(ds, mu, reference_mu=0.0, kind="order", ax=None,
+                   variable="order_amplitude_m"):
+    """``log10(A_mu / A_ref)`` of the DTE (or a six-DOF force: ``variable``) per mesh order
+    (Fig. 12) or frequency (Fig. 13)."""
     ax = _axes(ax)
-    ratio = _log10(ds["order_amplitude_m"].sel(mu=mu) / ds["order_amplitude_m"].sel(
-        mu=reference_mu))
+    what, _ = _what(variable)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = _log10(ds[variable].sel(mu=mu) / ds[variable].sel(mu=reference_mu))
     lim = np.nanmax(np.abs(ratio)) if np.isfinite(ratio).any() else 1.0
     rpm = np.asarray(ds.speed_rpm)
     if kind == "order":
@@ -155,10 +171,11 @@ def difference_map(ds, mu, reference_mu=0.0, kind="order", ax=None):
                          c=np.asarray(ratio).ravel(), s=4, cmap="RdBu_r", vmin=-lim, vmax=lim,
                          marker="s", linewidths=0)
         ax.set_ylabel("frequency (kHz)")
-    ax.figure.colorbar(art, ax=ax, label=f"log10(delta_mu={mu:g} / delta_mu={reference_mu:g})")
+    sym = "delta" if what == "DTE" else "F"
+    ax.figure.colorbar(art, ax=ax, label=f"log10({sym}_mu={mu:g} / {sym}_mu={reference_mu:g})")
     ax.set_xlabel("pinion speed (rpm)")
-    ax.set_title(_title(ds, f"friction effect per {'order' if kind == 'order' else 'frequency'}"),
-                 fontsize=9)
+    per = "order" if kind == "order" else "frequency"
+    ax.set_title(_title(ds, f"friction effect on the {what} per {per}"), fontsize=9)
     _mark_contact_loss(ax, ds)
     return ax
 

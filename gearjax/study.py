@@ -43,6 +43,7 @@ class StudySettings:
     backlash: float | None = None  # along the line of action (m); None: from the gear file
     back_side_phase: float | None = None
     direction: str = "both"
+    bearings: object = None  # six-DOF Bearings (--dof 6); None: the single-DOF model
 
 
 def model_for(pair_file: PairFile, s: StudySettings):
@@ -96,14 +97,20 @@ def _compute(pair_file: PairFile, s: StudySettings, progress, log) -> dict:
                              direction=s.direction, samples_per_cycle=s.samples_per_cycle,
                              progress=progress)
     else:
+        if s.bearings is not None:
+            freqs = np.asarray(s.bearings.natural_frequencies())
+            log("six-DOF pair: bearing frequencies sqrt(k/m) LOA "
+                f"{freqs[0, 0]:.4g} / {freqs[0, 1]:.4g} Hz, OLOA {freqs[1, 0]:.4g} / "
+                f"{freqs[1, 1]:.4g} Hz (pinion / gear)")
         ds = sweep(build, s.speed_rpm, s.mu, s.damping_ratio, s.torque,
-                   samples_per_cycle=s.samples_per_cycle, progress=progress)
+                   samples_per_cycle=s.samples_per_cycle, progress=progress,
+                   bearings=s.bearings)
     results = {"sweep": ds, "build": build}
     if s.torque_study and s.torque_study_rpm is not None:
         log(f"torque study: {len(s.torque_study)} torques at {s.torque_study_rpm:g} rpm")
         results["torque_study"] = sweep(build, [s.torque_study_rpm], s.mu, s.damping_ratio[:1],
                                         s.torque_study, samples_per_cycle=s.samples_per_cycle,
-                                        progress=False)
+                                        progress=False, bearings=s.bearings)
     return results
 
 
@@ -156,6 +163,8 @@ def write_figures(results: dict, model: DTEModel, folder: OutputFolder) -> list[
         mu = max(mus)
         save_fig(plotting.difference_map(ds, mu, 0.0, "order"), "difference_order.png")
         save_fig(plotting.difference_map(ds, mu, 0.0, "frequency"), "difference_frequency.png")
+    if "pinion_bearing_oloa_n" in ds:
+        files += bearing_figures(ds, folder)
     phase = np.arange(512) / 512
     pairs = np.asarray(evaluate(model.stiffness, phase))
     ax = plotting.stiffness_history(phase, pairs.sum(-1), pairs)
@@ -169,6 +178,32 @@ def write_figures(results: dict, model: DTEModel, folder: OutputFolder) -> list[
                                   label=f"{float(sel.speed_rpm):g} rpm, mu = {max(mus):g}")
     ax.set_title(plotting.title(ds, "steady-state DTE"), fontsize=9)
     save_fig(ax, "dte_histories.png")
+    return files
+
+
+def bearing_figures(ds, folder: OutputFolder) -> list[Path]:
+    """Six-DOF: bearing-force order maps (LOA and OLOA, pinion) per mu on one colour scale,
+    and the friction difference maps (the paper's Figs. 12-13 for the bearing forces; the
+    OLOA difference is against the smallest nonzero mu when mu = 0 gives no OLOA force)."""
+    from . import plotting
+
+    files = []
+    mus = [float(m) for m in np.atleast_1d(ds.mu.values)]
+    for direction in ("loa", "oloa"):
+        var = f"pinion_bearing_{direction}_order_amplitude_n"
+        amp = np.asarray(ds[var])
+        finite = amp[np.isfinite(amp) & (amp > 0)]
+        vmax = float(np.log10(finite.max())) if finite.size else None
+        vmin = vmax - 4 if vmax is not None else None
+        for mu in mus:
+            ax = plotting.order_map(ds, mu, vmin=vmin, vmax=vmax, variable=var)
+            files.append(folder.add_figure(f"bearing_{direction}_order_rpm_mu{mu:g}.png",
+                                           ax.figure))
+        ref = 0.0 if direction == "loa" else min((m for m in mus if m > 0), default=None)
+        if 0.0 in mus and ref is not None and max(mus) > ref:
+            ax = plotting.difference_map(ds, max(mus), ref, "order", variable=var)
+            files.append(folder.add_figure(f"bearing_{direction}_difference_order.png",
+                                           ax.figure))
     return files
 
 

@@ -169,3 +169,75 @@ def two_dof_reference(pair, u_k, speed, torque, mu, zeta, cycles, samples, with_
                 out.append(rb1 * sol.y[0] - rb2 * sol.y[2])
     dte = np.concatenate(out)
     return (dte, (y[4] - energy) / tc) if with_loss else dte
+
+
+def six_dof_reference(pair, u_k, bearings, speed, torque, mu, zeta, cycles, samples):
+    """Independent six-DOF integration (SciPy DOP853 on the twelve physical states, piecewise
+    between jumps), written from docs/physics.md section 7.
+
+    ``bearings``: dict of per-gear lists ``m``, ``ky``, ``kx``, ``cy``, ``cx`` (SI). Returns the
+    last cycle at ``samples`` phases: DTE ``delta``, the pinion's LOA and OLOA bearing forces
+    and the friction force ``mu sum sigma_j N_j``.
+    """
+    u_knots, k_knots = u_k
+    spline = CubicSpline(u_knots, k_knots, bc_type="not-a-knot")
+    eps = u_knots[-1]
+    f = float
+    rb1, rb2 = f(pair.base_radii[0]), f(pair.base_radii[1])
+    j1, j2 = f(pair.pinion.inertia), f(pair.gear.inertia)
+    s_a, pb, t1t2 = f(pair.s_A), f(pair.base_pitch), f(pair.line_of_action_length)
+    u_p = f(pair.pitch_point_roll)
+    kbar = quad(spline, 0, eps, limit=200, epsabs=0, epsrel=1e-13)[0]
+    me = j1 * j2 / (j2 * rb1**2 + j1 * rb2**2)
+    c_ratio = 2 * zeta * math.sqrt(me / kbar)
+    tc = 2 * math.pi / (pair.pinion.teeth * speed)
+    t2 = torque * rb2 / rb1
+    m, ky, kx, cy, cx = (bearings[key] for key in ("m", "ky", "kx", "cy", "cx"))
+
+    def mesh(t, y):
+        tau = (t / tc) % 1.0
+        d = rb1 * y[0] - rb2 * y[1] + y[2] - y[3]
+        dd = rb1 * y[6] - rb2 * y[7] + y[8] - y[9]
+        total = friction = m1 = m2 = 0.0
+        for j in (0, 1, 2):
+            u = tau + j
+            if u > eps:
+                continue
+            k = float(spline(u))
+            n = k * d + c_ratio * k * dd
+            s = s_a + u * pb
+            sig = math.copysign(1.0, u_p - u)
+            total += n
+            friction += mu * sig * n
+            m1 += mu * sig * n * s
+            m2 += mu * sig * n * (t1t2 - s)
+        return total, friction, m1, m2
+
+    def rhs(t, y):
+        total, friction, m1, m2 = mesh(t, y)
+        acc = [(torque - rb1 * total + m1) / j1, (-t2 + rb2 * total - m2) / j2,
+               (-total - ky[0] * y[2] - cy[0] * y[8]) / m[0],
+               (total - ky[1] * y[3] - cy[1] * y[9]) / m[1],
+               (friction - kx[0] * y[4] - cx[0] * y[10]) / m[0],
+               (-friction - kx[1] * y[5] - cx[1] * y[11]) / m[1]]
+        return list(y[6:]) + acc
+
+    jumps = sorted({0.0, eps % 1.0, u_p % 1.0, 1.0})
+    y = np.zeros(12)
+    k0 = [float(spline(j)) for j in (0, 1, 2) if j <= eps]
+    y[0] = torque / rb1 / sum(k0) / rb1
+    out = []
+    for c in range(cycles):
+        for a, b in zip(jumps[:-1], jumps[1:], strict=True):
+            grid = np.arange(samples) / samples
+            ts = (c + grid[(grid >= a) & (grid < b)]) * tc
+            sol = solve_ivp(rhs, ((c + a) * tc, (c + b) * tc), y, method="DOP853", rtol=1e-11,
+                            atol=1e-18, t_eval=ts, dense_output=True)
+            y = sol.sol((c + b) * tc)
+            if c == cycles - 1:
+                for t, state in zip(sol.t, sol.y.T, strict=True):
+                    _, friction, _, _ = mesh(t, state)
+                    out.append([rb1 * state[0] - rb2 * state[1] + state[2] - state[3],
+                                -(ky[0] * state[2] + cy[0] * state[8]),
+                                -(kx[0] * state[4] + cx[0] * state[10]), friction])
+    return np.asarray(out).T

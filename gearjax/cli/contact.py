@@ -9,9 +9,9 @@ from .common import number, quantity
 
 
 def add_contact_options(p) -> None:
-    p.add_argument("--contact", choices=("nonlinear", "linear"), default="nonlinear",
+    p.add_argument("--contact", choices=("nonlinear", "linear"), default=None,
                    help="nonlinear mesh (contact loss, backlash, back-side impacts) or the "
-                   "linear mesh (default nonlinear)")
+                   "linear mesh (default nonlinear; linear with --dof 6)")
     p.add_argument("--backlash", metavar="Q", help="nonlinear: normal backlash along the line of "
                    "action, e.g. '0.1 mm' (default: the gear file's, else the tooth geometry)")
     p.add_argument("--back-side-phase", metavar="X", help="nonlinear: back-side mesh phase "

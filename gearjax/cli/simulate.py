@@ -28,6 +28,7 @@ from .common import (
     write_csv,
 )
 from .contact import add_contact_options, contact_for, start_state
+from .six_dof import add_dof_options, bearings_for, resolve_contact
 
 MAX_SPEED_RPM = 1e7
 """Fastest pinion speed accepted (rpm); the slowest is set by the substep limit."""
@@ -48,6 +49,7 @@ def add_parser(sub) -> None:
                    help="mesh damping ratio zeta (default 0.05)")
     add_stiffness_options(p, "ltca", "--stiffness")
     add_contact_options(p)
+    add_dof_options(p)
     p.add_argument("--method", choices=("periodic", "shooting", "march"), default="periodic",
                    help="periodic steady state (shooting for the nonlinear mesh; 'shooting' is "
                    "a synonym) or time marching (default periodic)")
@@ -99,6 +101,7 @@ def run(args) -> None:
     from ..dynamics.post import dte_statistics, order_amplitudes
 
     check_outputs(args)
+    resolve_contact(args)
     n = integer("--samples-per-cycle", args.samples_per_cycle, 8, MAX_SAMPLES)
     _check_march(args, n)
     pair_file = load(args)
@@ -106,7 +109,12 @@ def run(args) -> None:
     op = _operating(args, torque_value)
     model = DTEModel(build_stiffness(args, pair_file, torque_value),
                      friction_on_elastic_only=args.friction_on_elastic_only)
-    if args.contact == "nonlinear":
+    bearings = bearings_for(args, pair_file)
+    if bearings is not None:
+        from .simulate_six_dof import six_dof_point
+
+        columns, cycle, extra = six_dof_point(args, model, bearings, op, n)
+    elif args.contact == "nonlinear":
         columns, cycle, extra = _nonlinear(args, pair_file, model, op, n)
     else:
         columns, cycle, extra = _linear(args, model, op, n)
@@ -115,6 +123,7 @@ def run(args) -> None:
     stats = dte_statistics(cycle)
     summary = {
         "method": "periodic" if args.method == "shooting" else args.method,
+        "dof": int(args.dof),
         "stiffness": args.model,
         "friction_on_elastic_only": args.friction_on_elastic_only,
         "speed_rpm": float(args.speed_rpm),
@@ -145,7 +154,8 @@ def run(args) -> None:
         ax = plotting.dte_history(columns["time_s"] * 1e3, columns["dte_m"], xlabel="time (ms)")
         ax.set_title(f"{model.pair.name}: {float(args.speed_rpm):g} rpm, "
                      f"{torque_value:.4g} N m, mu = {float(op.mu):g}, zeta = {float(op.zeta):g}, "
-                     f"{args.model}, {args.contact}", fontsize=9)
+                     f"{args.model}, {args.contact}"
+                     + (", 6 DOF" if args.dof == "6" else ""), fontsize=9)
         save_figure(ax, args.plot)
     print_summary(summary, args.json)
 

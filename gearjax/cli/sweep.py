@@ -25,10 +25,11 @@ from .common import (
     range_or_list,
 )
 from .contact import add_contact_options, contact_for
+from .six_dof import add_dof_options, bearings_for, resolve_contact
 
 MAX_SAMPLES = 4096
 
-_SECONDS_PER_POINT = {"linear": 2e-4, "nonlinear": 3e-2}
+_SECONDS_PER_POINT = {"linear": 2e-4, "nonlinear": 3e-2, "six_dof": 6e-3}
 """Rough cost per point on a 2-core CPU, warm (RESULTS.md), for the estimate printed."""
 
 
@@ -52,6 +53,7 @@ def add_parser(sub) -> None:
     p.add_argument("--samples-per-cycle", type=int, default=256, metavar="N",
                    help=f"DTE samples per mesh cycle, 8 to {MAX_SAMPLES} (default 256)")
     add_contact_options(p)
+    add_dof_options(p)
     p.add_argument("--direction", choices=("up", "down", "both"), default="both",
                    help="nonlinear: run-up, coast-down or both (default both)")
     p.add_argument("--out", default="gearjax-sweep", metavar="DIR",
@@ -72,8 +74,9 @@ def _positive(option, text, values):
 def _estimate(args, points: int, n: int, quiet: bool) -> None:
     directions = 2 if args.contact == "nonlinear" and args.direction == "both" else 1
     points *= directions
-    size = points * (n * 8 * (2 if args.contact == "nonlinear" else 1) + 400)
-    seconds = points * _SECONDS_PER_POINT[args.contact]
+    per_point = {"nonlinear": 2, "linear": 1}[args.contact] if args.dof == "1" else 8
+    size = points * (n * 8 * per_point + 400)
+    seconds = points * _SECONDS_PER_POINT["six_dof" if args.dof == "6" else args.contact]
     if (points > MAX_SWEEP_POINTS or size > MAX_OUTPUT_BYTES) and not args.force:
         raise GearInputError("--speed-rpm", args.speed_rpm, f"with the other lists gives "
                              f"{points:,} points, about {size / 2**30:.2f} GiB and "
@@ -90,6 +93,7 @@ def run(args) -> None:
     start = time.perf_counter()
     if not args.preset and not args.pair:
         args.preset = "nasa-art"
+    resolve_contact(args)
     n = integer("--samples-per-cycle", args.samples_per_cycle, 8, MAX_SAMPLES)
     speeds = _positive("--speed-rpm", args.speed_rpm, range_or_list("--speed-rpm",
                                                                     args.speed_rpm))
@@ -124,6 +128,7 @@ def run(args) -> None:
         friction_on_elastic_only=args.friction_on_elastic_only,
         torque_study=tuple(torques[0] * np.linspace(0.25, 1.5, 11)) if default_study else (),
         samples_per_cycle=n, contact=args.contact, direction=args.direction,
+        bearings=bearings_for(args, pair_file),
     )
     if args.contact == "nonlinear":
         contact = contact_for(args, pair_file)

@@ -499,3 +499,25 @@ def _march(model, y0, args, ts, controller, max_steps):
         diffrax.ODETerm(six_dof_field(model)), diffrax.Dopri8(), t0=0.0, t1=ts[-1],
         dt0=ts[1] * 1e-2, y0=y0, args=args, saveat=diffrax.SaveAt(ts=ts),
         stepsize_controller=controller, max_steps=max_steps, throw=False)
+
+
+def march_histories(model: SixDOFModel, op: Operating, phase, y) -> dict[str, Array]:
+    """The histories of :func:`responses` from marched physical states ``y`` (``(T, 12)``, the
+    order of :func:`six_dof_field`) at mesh phases ``phase``."""
+    pair, b = model.pair, model.bearings
+    rb1, rb2 = pair.base_radii
+    t = model.mesh.slot_terms(jnp.mod(jnp.asarray(phase), 1.0))
+    tc = pair.mesh_period(op.speed)
+    c = 2 * op.zeta * jnp.sqrt(pair.effective_mass / model.mesh.mean_stiffness) * t["k"]
+    delta = rb1 * y[:, 0] - rb2 * y[:, 1] + y[:, 2] - y[:, 3]
+    rate = rb1 * y[:, 6] - rb2 * y[:, 7] + y[:, 8] - y[:, 9]
+    normal = t["k"] * (delta[:, None] - t["e"]) + c * (rate[:, None] - t["de"] / tc)
+    k = jnp.concatenate([b.stiffness_loa, b.stiffness_oloa])
+    cb = jnp.concatenate([b.damping_loa, b.damping_oloa])
+    bearing = -(k * y[:, 2:6] + cb * y[:, 8:12])
+    return {"dte_m": delta, "dte_rate_m_per_s": rate, "torsional_te_m": delta - y[:, 2] + y[:, 3],
+            "mesh_force_n": normal.sum(-1),
+            "friction_force_n": op.mu * jnp.sum(t["sigma"] * normal, -1),
+            "pinion_bearing_loa_n": bearing[:, 0], "gear_bearing_loa_n": bearing[:, 1],
+            "pinion_bearing_oloa_n": bearing[:, 2], "gear_bearing_oloa_n": bearing[:, 3],
+            "normal_load_n": normal}

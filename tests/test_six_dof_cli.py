@@ -1,0 +1,84 @@
+"""``--dof 6`` in the CLI: simulate columns and summary, sweep netCDF variables and units,
+bearing values from the gear file and their errors."""
+
+import json
+
+import numpy as np
+import pytest
+import xarray as xr
+
+import gearjax
+from gearjax.cli import main
+
+
+def test_simulate_six_dof(tmp_path, capsys):
+    out = tmp_path / "s.csv"
+    assert main(["simulate", "--preset", "nasa-art", "--speed-rpm", "5000", "--mu", "0.1",
+                 "--dof", "6", "--stiffness", "ideal", "--samples-per-cycle", "64", "--json",
+                 "--out", str(out)]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["dof"] == 6 and summary["contact"] == "linear" and summary["stable"]
+    assert len(summary["floquet_multipliers_abs"]) == 10
+    assert summary["bearings"]["pinion_bearing_stiffness_oloa_n_per_m"] == 1e8
+    assert summary["forces"]["pinion_bearing_oloa"]["ptp_n"] > 0
+    data = np.genfromtxt(out, delimiter=",", names=True)
+    for col in ("mesh_force_n", "friction_force_n", "pinion_bearing_loa_n",
+                "pinion_bearing_oloa_n", "gear_bearing_loa_n", "gear_bearing_oloa_n",
+                "torsional_te_m"):
+        assert col in data.dtype.names
+    # the bearings hold the gears against the mean mesh force W = T_1 / r_b1
+    w = float(gearjax.load_preset("nasa-art").pair.transmitted_load(summary["torque_n_m"]))
+    assert np.mean(data["pinion_bearing_loa_n"]) == pytest.approx(w, rel=0.05)
+    assert np.mean(data["gear_bearing_loa_n"]) == pytest.approx(-w, rel=0.05)
+
+
+def test_rigid_bearings_from_the_cli_equal_one_dof(capsys):
+    args = ["simulate", "--preset", "nasa-art", "--speed-rpm", "7000", "--mu", "0.1",
+            "--contact", "linear", "--stiffness", "ideal", "--samples-per-cycle", "64", "--json"]
+    assert main(args) == 0
+    one = json.loads(capsys.readouterr().out)
+    assert main(args + ["--dof", "6", "--bearing-stiffness", "inf"]) == 0
+    six = json.loads(capsys.readouterr().out)
+    assert six["dte_ptp_m"] == pytest.approx(one["dte_ptp_m"], rel=1e-6)
+
+
+def test_sweep_six_dof_netcdf(tmp_path):
+    out = tmp_path / "sw"
+    assert main(["sweep", "--speed-rpm", "3000,6000,9000", "--dof", "6", "--stiffness", "ideal",
+                 "--samples-per-cycle", "32", "--mean-stiffness", "none", "--torque",
+                 "2000 lbf*in", "--quiet", "--out", str(out)]) == 0
+    ds = xr.open_dataset(out / "sweep.nc")
+    assert ds.attrs["degrees_of_freedom"] == 6
+    for name in ("mesh_force", "friction_force", "pinion_bearing_loa", "pinion_bearing_oloa",
+                 "gear_bearing_loa", "gear_bearing_oloa"):
+        for var in (f"{name}_n", f"{name}_ptp_n", f"{name}_order_amplitude_n"):
+            assert ds[var].attrs["units"] == "N", var
+    assert ds["torsional_te_m"].attrs["units"] == "m"
+    assert ds.sizes["multiplier"] == 10
+    assert float(ds["pinion_bearing_oloa_ptp_n"].sel(mu=0.0).max()) == 0.0
+    assert float(ds["pinion_bearing_oloa_ptp_n"].sel(mu=0.1).min()) > 0.0
+    assert (out / "bearing_oloa_order_rpm_mu0.1.png").stat().st_size > 10_000
+    assert (out / "bearing_loa_difference_order.png").exists()
+
+
+@pytest.mark.parametrize("extra, key", [
+    (["--contact", "nonlinear"], "--contact"),
+    (["--bearing-stiffness", "-3 N/m"], "--bearing-stiffness"),
+    (["--bearing-stiffness", "3 m"], "--bearing-stiffness"),
+])
+def test_six_dof_usage_errors(extra, key, capsys):
+    code = main(["simulate", "--preset", "nasa-art", "--speed-rpm", "5000", "--dof", "6",
+                 *extra])
+    assert code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and key in err[0]
+
+
+def test_missing_bearing_keys_are_named(tmp_path, capsys):
+    text = (gearjax.gearfile.__file__.replace("gearfile.py", "presets/nasa-art.toml"))
+    body = open(text).read().replace('bearing_stiffness_loa = "1e8 N/m"\n', "", 1)
+    path = tmp_path / "pair.toml"
+    path.write_text(body)
+    code = main(["simulate", "--pair", str(path), "--speed-rpm", "5000", "--dof", "6"])
+    assert code == 2
+    assert "pinion.bearing_stiffness_loa" in capsys.readouterr().err
