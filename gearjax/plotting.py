@@ -89,7 +89,11 @@ def _what(variable):
     sweep (``<force>_order_amplitude_n``)."""
     if variable == "order_amplitude_m":
         return "DTE", "m"
-    return variable.removesuffix("_order_amplitude_n").replace("_", " "), "N"
+    name = variable.removesuffix("_order_amplitude_n")
+    for direction in ("oloa", "loa"):
+        if name.endswith(f"_bearing_{direction}"):
+            return f"{name.split('_')[0]} {direction.upper()} bearing force", "N"
+    return name.replace("_", " "), "N"
 
 
 def order_map(ds, mu, ax=None, vmin=None, vmax=None, variable="order_amplitude_m"):
@@ -106,7 +110,7 @@ def order_map(ds, mu, ax=None, vmin=None, vmax=None, variable="order_amplitude_m
     ax.set_xlabel("pinion speed (rpm)")
     ax.set_ylabel("mesh order")
     ax.set_title(_title(ds, f"{what if what != 'DTE' else ''} order vs rpm, mu = {mu:g}"
-                        .strip()), fontsize=9)
+                        .strip()), fontsize=8 if what != "DTE" else 9)
     _mark_contact_loss(ax, ds, mu)
     return ax
 
@@ -175,7 +179,7 @@ def difference_map(ds, mu, reference_mu=0.0, kind="order", ax=None,
     ax.figure.colorbar(art, ax=ax, label=f"log10({sym}_mu={mu:g} / {sym}_mu={reference_mu:g})")
     ax.set_xlabel("pinion speed (rpm)")
     per = "order" if kind == "order" else "frequency"
-    ax.set_title(_title(ds, f"friction effect on the {what} per {per}"), fontsize=9)
+    ax.set_title(_title(ds, f"friction effect on the {what} per {per}"), fontsize=8)
     _mark_contact_loss(ax, ds)
     return ax
 

@@ -9,8 +9,8 @@ FOLDER = Path(__file__).parents[1] / "experiments" / "paper_gunda_singh_2003"
 LBF_PER_IN = 4.4482216152605 / 0.0254
 
 
-def _load(name):
-    spec = importlib.util.spec_from_file_location(name, FOLDER / f"{name}.py")
+def _load(name, folder=FOLDER):
+    spec = importlib.util.spec_from_file_location(name, folder / f"{name}.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
@@ -39,3 +39,16 @@ def test_figs_8_14(tmp_path):
     assert all(b > a for a, b in zip(ptp0, ptp0[1:], strict=False))
     assert all(f > n for f, n in zip(ptp1, ptp0, strict=True))
     assert len(list(tmp_path.glob("fig*.png"))) == 8
+
+
+def test_six_dof_study(tmp_path):
+    """He, Gunda & Singh 2007's finding on a coarse grid: friction creates the whole OLOA
+    bearing force, of the order of the LOA force, and moves the DTE far less."""
+    folder = FOLDER.parent / "he_gunda_singh_2007"
+    r = _load("six_dof_study", folder).main(tmp_path, step_rpm=250.0)
+    assert r["unstable"] == 0
+    assert r["oloa_ptp_mu0_max_n"] == 0.0
+    assert r["oloa_over_loa_pinion_mu0.1_per_order"][0] > 0.3
+    assert 0.9 < r["friction_ratio_dte_per_order"][0] < 1.1
+    assert r["friction_ratio_pinion_loa_per_order"][1] > 1.0
+    assert len(list(tmp_path.glob("*.png"))) == 6
