@@ -1,3 +1,22 @@
 import jax
+import numpy as np
+import pytest
 
 jax.config.update("jax_enable_x64", True)
+
+
+@pytest.fixture(scope="module")
+def pair():
+    """NASA-ART (a test module may define its own ``pair``)."""
+    import gearjax
+
+    return gearjax.load_preset("nasa-art").pair
+
+
+@pytest.fixture(scope="module")
+def curve(pair):
+    """A realistic single-pair stiffness (potential energy), as a table both codes can read."""
+    from gearjax.stiffness import PotentialEnergy
+
+    u = np.linspace(0, float(pair.contact_ratio), 41)
+    return u, np.asarray(PotentialEnergy(pair).curve(u))

@@ -104,13 +104,9 @@ class Harmonic(StiffnessModel):
         return (0.0,)
 
 
-def two_dof_reference(pair, u_k, speed, torque, mu, zeta, cycles, samples, with_loss=False):
-    """Independent 2-DOF pinion/gear integration (SciPy DOP853, piecewise between jumps).
-
-    Returns the DTE of the last cycle at ``samples`` phases; ``with_loss``: also the mean
-    friction power ``sum mu |N_j| |Omega_1 s_j - Omega_2 (T1T2 - s_j)|`` over the last cycle,
-    integrated as a fifth state.
-    """
+def _reference_setup(pair, u_k, speed, zeta):
+    """What the SciPy references share: the pair stiffness spline over its roll, the contact
+    ratio, radii, inertias, path positions, the damping ratio ``c_j / k_j`` and the period."""
     u_knots, k_knots = u_k
     spline = CubicSpline(u_knots, k_knots, bc_type="not-a-knot")
     eps = u_knots[-1]
@@ -123,6 +119,18 @@ def two_dof_reference(pair, u_k, speed, torque, mu, zeta, cycles, samples, with_
     me = j1 * j2 / (j2 * rb1**2 + j1 * rb2**2)
     c_ratio = 2 * zeta * math.sqrt(me / kbar)
     tc = 2 * math.pi / (pair.pinion.teeth * speed)
+    return spline, eps, rb1, rb2, j1, j2, s_a, pb, t1t2, u_p, c_ratio, tc
+
+
+def two_dof_reference(pair, u_k, speed, torque, mu, zeta, cycles, samples, with_loss=False):
+    """Independent 2-DOF pinion/gear integration (SciPy DOP853, piecewise between jumps).
+
+    Returns the DTE of the last cycle at ``samples`` phases; ``with_loss``: also the mean
+    friction power ``sum mu |N_j| |Omega_1 s_j - Omega_2 (T1T2 - s_j)|`` over the last cycle,
+    integrated as a fifth state.
+    """
+    (spline, eps, rb1, rb2, j1, j2, s_a, pb, t1t2, u_p, c_ratio,
+     tc) = _reference_setup(pair, u_k, speed, zeta)
     t1 = torque
     t2 = torque * rb2 / rb1
 
@@ -179,18 +187,8 @@ def six_dof_reference(pair, u_k, bearings, speed, torque, mu, zeta, cycles, samp
     last cycle at ``samples`` phases: DTE ``delta``, the pinion's LOA and OLOA bearing forces
     and the friction force ``mu sum sigma_j N_j``.
     """
-    u_knots, k_knots = u_k
-    spline = CubicSpline(u_knots, k_knots, bc_type="not-a-knot")
-    eps = u_knots[-1]
-    f = float
-    rb1, rb2 = f(pair.base_radii[0]), f(pair.base_radii[1])
-    j1, j2 = f(pair.pinion.inertia), f(pair.gear.inertia)
-    s_a, pb, t1t2 = f(pair.s_A), f(pair.base_pitch), f(pair.line_of_action_length)
-    u_p = f(pair.pitch_point_roll)
-    kbar = quad(spline, 0, eps, limit=200, epsabs=0, epsrel=1e-13)[0]
-    me = j1 * j2 / (j2 * rb1**2 + j1 * rb2**2)
-    c_ratio = 2 * zeta * math.sqrt(me / kbar)
-    tc = 2 * math.pi / (pair.pinion.teeth * speed)
+    (spline, eps, rb1, rb2, j1, j2, s_a, pb, t1t2, u_p, c_ratio,
+     tc) = _reference_setup(pair, u_k, speed, zeta)
     t2 = torque * rb2 / rb1
     m, ky, kx, cy, cx = (bearings[key] for key in ("m", "ky", "kx", "cy", "cx"))
 

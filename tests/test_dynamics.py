@@ -19,23 +19,10 @@ from gearjax.dynamics import (
     rpm,
 )
 from gearjax.dynamics.periodic import cycle_coefficients, make_grid, steady_state
-from gearjax.stiffness import PairCurve, PotentialEnergy, Scaled, evaluate
+from gearjax.stiffness import PairCurve, Scaled, evaluate
 
 LBF, IN = 4.4482216152605, 0.0254
 TORQUE = 2000 * LBF * IN
-
-
-@pytest.fixture(scope="module")
-def pair():
-    return gearjax.load_preset("nasa-art").pair
-
-
-@pytest.fixture(scope="module")
-def curve(pair):
-    """A realistic single-pair stiffness (potential energy), as a table both codes can read."""
-    u = np.linspace(0, float(pair.contact_ratio), 41)
-    k = np.asarray(PotentialEnergy(pair).curve(u))
-    return u, k
 
 
 def test_constant_stiffness_closed_form(pair):

@@ -10,26 +10,14 @@ import pytest
 import scipy.linalg
 from helpers import Harmonic, six_dof_reference
 
-import gearjax
 from gearjax.dynamics import DTEModel, Operating, periodic_response, rpm
 from gearjax.dynamics import six_dof as s6
 from gearjax.errors import GearInputError
-from gearjax.stiffness import PairCurve, PotentialEnergy
+from gearjax.stiffness import PairCurve
 
 LBF, IN = 4.4482216152605, 0.0254
 TORQUE = 2000 * LBF * IN
 M = 64  # samples per cycle
-
-
-@pytest.fixture(scope="module")
-def pair():
-    return gearjax.load_preset("nasa-art").pair
-
-
-@pytest.fixture(scope="module")
-def curve(pair):
-    u = np.linspace(0, float(pair.contact_ratio), 41)
-    return u, np.asarray(PotentialEnergy(pair).curve(u))
 
 
 @pytest.fixture(scope="module")

@@ -67,6 +67,12 @@ def sliding_rate(pair, speed):
     return speed * (1 + pair.pinion.teeth / pair.gear.teeth)
 
 
+def friction_power(pair, mu, speed, loads, s):
+    """Instantaneous friction power ``sum_j mu |N_j| v_j`` (W) of per-slot loads ``N_j`` at
+    positions ``s_j`` along the line of action (the slots on the last axis)."""
+    return mu * sliding_rate(pair, speed) * jnp.sum(jnp.abs(loads) * jnp.abs(s - pair.s_P), -1)
+
+
 def _substep_states(model: DTEModel, op: Operating, coef: CycleCoefficients, x0, v0):
     """Normalised state ``(xi, dxi/dtau)`` at every substep edge, from ``(x0, v0)`` at 0."""
     c1, c2 = gauss_coefficients(model, op, coef)
@@ -159,13 +165,9 @@ def sampled_power_loss(model: DTEModel, op: Operating, tau, drive, back=None,
     ``drive``: per-slot drive-side loads at phases ``tau``; ``back``: back-side loads at the
     mirrored phases ``back_tau``.
     """
-    import numpy as np
-
-    s_p = float(model.pair.s_P)
-    omega_sum = float(sliding_rate(model.pair, op.speed))
-    s = np.asarray(model.slot_terms(jnp.asarray(tau))["s"])
-    power = np.sum(np.abs(np.asarray(drive)) * np.abs(s - s_p), -1)
+    power = friction_power(model.pair, op.mu, op.speed, jnp.asarray(drive),
+                           model.slot_terms(jnp.asarray(tau))["s"])
     if back is not None:
-        sb = np.asarray(model.slot_terms(jnp.asarray(back_tau))["s"])
-        power = power + np.sum(np.abs(np.asarray(back)) * np.abs(sb - s_p), -1)
-    return float(op.mu) * omega_sum * float(np.mean(power))
+        power = power + friction_power(model.pair, op.mu, op.speed, jnp.asarray(back),
+                                       model.slot_terms(jnp.asarray(back_tau))["s"])
+    return float(jnp.mean(power))

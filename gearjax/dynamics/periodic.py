@@ -234,13 +234,18 @@ def auto_substeps(model: DTEModel, speeds, samples_per_cycle: int, mu=0.0, zeta=
     return need
 
 
+def check_samples_per_cycle(samples_per_cycle) -> None:
+    """Refuse a number of output samples per cycle that is not an integer >= 8."""
+    if isinstance(samples_per_cycle, bool) or not isinstance(samples_per_cycle, int) or \
+            samples_per_cycle < 8:
+        raise GearInputError("samples_per_cycle", samples_per_cycle, "must be an integer >= 8")
+
+
 def make_grid(model: DTEModel, speeds, samples_per_cycle: int = 256,
               substeps: int | None = None, mu=0.0, zeta=0.0) -> PhaseGrid:
     """The phase grid for ``model`` at the given (concrete) speeds, friction coefficients and
     damping ratios (the largest of each sets the substeps)."""
-    if isinstance(samples_per_cycle, bool) or not isinstance(samples_per_cycle, int) or \
-            samples_per_cycle < 8:
-        raise GearInputError("samples_per_cycle", samples_per_cycle, "must be an integer >= 8")
+    check_samples_per_cycle(samples_per_cycle)
     if substeps is None:
         substeps = auto_substeps(model, speeds, samples_per_cycle, mu, zeta)
     check_substeps(model, speeds, samples_per_cycle, substeps)

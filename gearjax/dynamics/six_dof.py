@@ -48,7 +48,7 @@ import numpy as np
 from jaxtyping import Array, Float
 
 from ..errors import GearInputError, SolverError, UnstableError
-from .efficiency import sliding_rate
+from .efficiency import friction_power
 from .grid import PhaseGrid, build_grid, min_substeps
 from .linear_cycle import (
     augmented,
@@ -59,13 +59,12 @@ from .linear_cycle import (
 )
 from .march import MarchResult
 from .model import DTEModel, Operating, check_operating
-from .periodic import MAX_SUBSTEPS_PER_CYCLE, at_gauss_points
+from .periodic import at_gauss_points, check_samples_per_cycle, check_substeps
 
 N_STATES = 10
 FORCES = ("mesh_force", "friction_force", "pinion_bearing_loa", "pinion_bearing_oloa",
           "gear_bearing_loa", "gear_bearing_oloa")
 """The force histories of :func:`responses` (each ``<name>_n``, newtons)."""
-COORDINATES = ("delta_t", "pinion_loa", "gear_loa", "pinion_oloa", "gear_oloa")
 _L = np.array([1.0, 1.0, -1.0, 0.0, 0.0])  # delta = L . (delta_t, y1, y2, x1, x2)
 _STABLE_TOL = 1e-9
 RH_MAX = 0.15
@@ -314,8 +313,7 @@ def responses(model: SixDOFModel, op: Operating, coef: SixDOFCoefficients, x: Ar
     reaction = jnp.stack([mesh_force, -mesh_force, -friction, friction], axis=-1)
     free = jnp.isfinite(k)
     bearing = jnp.where(free, -(jnp.where(free, k, 0.0) * disp + c * vel), reaction)
-    loss = mu[:, 0] * sliding_rate(model.pair, speed) * jnp.mean(
-        jnp.sum(jnp.abs(normal) * jnp.abs(coef.s - model.pair.s_P), -1), -1)
+    loss = jnp.mean(friction_power(model.pair, mu, speed[:, None], normal, coef.s), -1)
     return {
         "dte_m": rel * xs,
         "dte_rate_m_per_s": rel_rate * xs / tc,
@@ -349,20 +347,12 @@ def eigen_rate(model: SixDOFModel, speeds, mu=0.0, zeta=0.0) -> float:
 def make_grid(model: SixDOFModel, speeds, samples_per_cycle: int = 256,
               substeps: int | None = None, mu=0.0, zeta=0.0) -> PhaseGrid:
     """The phase grid at the given (concrete) speeds, mu and zeta values."""
-    if isinstance(samples_per_cycle, bool) or not isinstance(samples_per_cycle, int) or \
-            samples_per_cycle < 8:
-        raise GearInputError("samples_per_cycle", samples_per_cycle, "must be an integer >= 8")
+    check_samples_per_cycle(samples_per_cycle)
     jumps = model.mesh.jump_phases()
     if substeps is None:
         substeps = substeps_for_rate(eigen_rate(model, speeds, mu, zeta), samples_per_cycle,
                                      min_substeps(jumps, samples_per_cycle), RH_MAX)
-    total = samples_per_cycle * substeps
-    if total > MAX_SUBSTEPS_PER_CYCLE:
-        slowest = float(np.min(np.asarray(speeds))) * 30 / math.pi
-        raise GearInputError("speed", f"{slowest:.6g}", f"(rpm) needs {total:,} substeps per "
-                             f"mesh cycle with these bearings; at most "
-                             f"{MAX_SUBSTEPS_PER_CYCLE:,} fit: speeds from about "
-                             f"{slowest * total / MAX_SUBSTEPS_PER_CYCLE:.4g} rpm")
+    check_substeps(model.mesh, speeds, samples_per_cycle, substeps)
     return build_grid(jumps, samples_per_cycle, substeps)
 
 
@@ -504,20 +494,19 @@ def _march(model, y0, args, ts, controller, max_steps):
 def march_histories(model: SixDOFModel, op: Operating, phase, y) -> dict[str, Array]:
     """The histories of :func:`responses` from marched physical states ``y`` (``(T, 12)``, the
     order of :func:`six_dof_field`) at mesh phases ``phase``."""
-    pair, b = model.pair, model.bearings
-    rb1, rb2 = pair.base_radii
-    t = model.mesh.slot_terms(jnp.mod(jnp.asarray(phase), 1.0))
-    tc = pair.mesh_period(op.speed)
-    c = 2 * op.zeta * jnp.sqrt(pair.effective_mass / model.mesh.mean_stiffness) * t["k"]
+    from .post import pair_forces
+
+    b = model.bearings
+    rb1, rb2 = model.pair.base_radii
     delta = rb1 * y[:, 0] - rb2 * y[:, 1] + y[:, 2] - y[:, 3]
     rate = rb1 * y[:, 6] - rb2 * y[:, 7] + y[:, 8] - y[:, 9]
-    normal = t["k"] * (delta[:, None] - t["e"]) + c * (rate[:, None] - t["de"] / tc)
+    forces = pair_forces(model.mesh, op, jnp.mod(jnp.asarray(phase), 1.0), delta, rate)
     k = jnp.concatenate([b.stiffness_loa, b.stiffness_oloa])
     cb = jnp.concatenate([b.damping_loa, b.damping_oloa])
     bearing = -(k * y[:, 2:6] + cb * y[:, 8:12])
     return {"dte_m": delta, "dte_rate_m_per_s": rate, "torsional_te_m": delta - y[:, 2] + y[:, 3],
-            "mesh_force_n": normal.sum(-1),
-            "friction_force_n": op.mu * jnp.sum(t["sigma"] * normal, -1),
+            "mesh_force_n": forces["normal"].sum(-1),
+            "friction_force_n": forces["friction"].sum(-1),
             "pinion_bearing_loa_n": bearing[:, 0], "gear_bearing_loa_n": bearing[:, 1],
             "pinion_bearing_oloa_n": bearing[:, 2], "gear_bearing_oloa_n": bearing[:, 3],
-            "normal_load_n": normal}
+            "normal_load_n": forces["normal"]}
