@@ -82,3 +82,27 @@ def test_missing_bearing_keys_are_named(tmp_path, capsys):
     code = main(["simulate", "--pair", str(path), "--speed-rpm", "5000", "--dof", "6"])
     assert code == 2
     assert "pinion.bearing_stiffness_loa" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("line, key", [
+    ('bearing_stiffness_loa = "-1e8 N/m"', "pinion.bearing_stiffness_loa"),
+    ('bearing_stiffness_loa = "1e8 m"', "pinion.bearing_stiffness_loa"),
+    ('bearing_damping_ratio = 20', "pinion.bearing_damping_ratio"),
+    ('bearing_damping_ratio = 0.02\nbearing_damping_loa = "5 N*s/m"',
+     "pinion.bearing_damping_ratio"),
+])
+def test_bad_bearing_values_in_the_gear_file(tmp_path, capsys, line, key):
+    """A bad bearing value in the gear file: one line naming the key, exit 2, no file."""
+    text = gearjax.gearfile.__file__.replace("gearfile.py", "presets/nasa-art.toml")
+    body = open(text).read()
+    first = ('bearing_stiffness_loa = "1e8 N/m"\nbearing_stiffness_oloa = "1e8 N/m"\n'
+             'bearing_damping_ratio = 0.02\n')
+    assert first in body
+    path = tmp_path / "pair.toml"
+    path.write_text(body.replace(first, line + "\n", 1))
+    out = tmp_path / "s.csv"
+    code = main(["simulate", "--pair", str(path), "--speed-rpm", "5000", "--dof", "6",
+                 "--out", str(out)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and key in err[0]
+    assert not out.exists()
