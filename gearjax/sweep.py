@@ -24,19 +24,19 @@ from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
 from .dynamics.efficiency import efficiency, loss_coefficients, mean_power_loss
 from .dynamics.model import DTEModel, Operating, check_operating
-from .dynamics.periodic import coefficients_jit, make_grid, steady_state
+from .dynamics.periodic import coefficients_jit, make_grid, steady_state_and_edges
 from .dynamics.post import order_amplitudes
 from .errors import GearInputError
 from .geometry import geometry_summary
-from .stiffness.factory import model_name
+from .stiffness.factory import class_name, model_name
 
 
 @eqx.filter_jit
 def _batch(model: DTEModel, coef, loss, speed, torque, mu, zeta, orders: int):
     def one(s, t, m, z):
         op = Operating(s, t, m, z)
-        ss = steady_state(model, op, coef)
-        return ss, mean_power_loss(model, op, coef, loss, ss)
+        ss, edges = steady_state_and_edges(model, op, coef)
+        return ss, mean_power_loss(model, op, coef, loss, edges)
 
     ss, power = jax.vmap(one)(speed, torque, mu, zeta)
     xs = model.static_deflection(torque)
@@ -287,8 +287,7 @@ def _dataset(model, out, torques, zetas, mus, speeds, m, orders, substeps, n_dev
     attrs.update({
         "gearjax_version": __version__,
         "stiffness_model": model_name(model.stiffness),
-        "stiffness_class": type(model.stiffness).__name__
-        + (f"({type(model.stiffness.base).__name__})" if hasattr(model.stiffness, "base") else ""),
+        "stiffness_class": class_name(model.stiffness),
         "stiffness_load_torque_n_m": (torques if model_name(model.stiffness).startswith("ltca")
                                       else np.asarray([], dtype=float)),
         "mean_stiffness_n_per_m": float(model.mean_stiffness),

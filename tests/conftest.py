@@ -5,6 +5,14 @@ import pytest
 jax.config.update("jax_enable_x64", True)
 
 
+def pytest_configure(config):
+    # the CLI's persistent compilation cache for the tests too: the two workers and the CLI
+    # subprocesses compile many of the same programs, and a second run compiles almost nothing
+    from gearjax.cli.cache import enable_compilation_cache
+
+    enable_compilation_cache()
+
+
 @pytest.fixture(scope="module")
 def pair():
     """NASA-ART (a test module may define its own ``pair``)."""

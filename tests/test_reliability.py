@@ -134,9 +134,10 @@ CASES = {
 
 
 def _run(args, cwd, timeout=300):
-    env = {**os.environ, "GEARJAX_CACHE_DIR": str(cwd / "cache")}
+    # the user's compilation cache, as a user's runs share it (cases that compile the same
+    # programs then compile them once)
     return subprocess.run([sys.executable, "-m", "gearjax.cli", *args], capture_output=True,
-                          text=True, timeout=timeout, cwd=cwd, env=env)
+                          text=True, timeout=timeout, cwd=cwd)
 
 
 @pytest.fixture(scope="module")

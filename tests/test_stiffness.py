@@ -343,3 +343,26 @@ def test_short_table_is_held_to_the_geometric_contact(tmp_path, pair):
 def test_pair_curve_slots(pair):
     curve = PairCurve(pair, [0, 0.5, 1.0, float(pair.contact_ratio)], [1e8, 2e8, 2e8, 1e8])
     assert curve.slots == (0, 1)
+
+
+@pytest.mark.parametrize("relieved", [False, True], ids=["plain", "parabolic relief"])
+def test_tabulated_ltca_equals_the_contact_analysis(pf, relieved):
+    """The Chebyshev table the factory hands on agrees with the contact analysis it was made
+    from (an independent evaluation at 20001 phases, none of them table nodes)."""
+    from gearjax.stiffness.factory import build_stiffness, class_name, model_name
+    from gearjax.stiffness.tabulated import Tabulated, max_interpolation_error
+
+    pair = pf.pair
+    relief = None
+    if relieved:
+        relief = (TipRelief(jnp.asarray(10e-6), jnp.asarray(pair.tip_radii[0] - 0.5e-3), 2),
+                  TipRelief(jnp.asarray(10e-6), jnp.asarray(pair.tip_radii[1] - 0.5e-3), 2))
+    exact = LoadedContact(pair, PotentialEnergy(pair), pf.input_torque, relief=relief)
+    table = Tabulated(exact)
+    assert max_interpolation_error(table) < 1e-11
+    assert table.jump_phases() == exact.jump_phases()
+    assert float(mean_stiffness(table)) == pytest.approx(float(mean_stiffness(exact)), rel=1e-12)
+    built = build_stiffness(pf, "ltca")
+    assert isinstance(built, Tabulated) and model_name(built) == "ltca"
+    assert class_name(build_stiffness(pf, "ltca", mean=8e8)) == "Scaled(Tabulated(LoadedContact))"
+    assert isinstance(build_stiffness(pf, "ltca", tabulate=False), LoadedContact)

@@ -39,7 +39,8 @@ def add_parser(sub) -> None:
 def run(args) -> None:
     import equinox as eqx
 
-    from ..stiffness import evaluate, iso6336_stiffness, mean_stiffness
+    from ..stiffness import Scaled, evaluate, iso6336_stiffness, mean_stiffness
+    from ..stiffness.factory import unwrap
     from ..stiffness.ltca import LoadedContact
 
     check_outputs(args)
@@ -53,10 +54,10 @@ def run(args) -> None:
     labels = slot_labels(model)
     columns = {"phase": phase, "total_stiffness_n_per_m": total}
     columns.update({f"{lab}_stiffness_n_per_m": pairs[:, i] for i, lab in enumerate(labels)})
-    ltca = model.base if hasattr(model, "base") and isinstance(model.base, LoadedContact) else model
+    ltca = unwrap(model)
     if isinstance(ltca, LoadedContact):
         ste, loads = (np.asarray(x) for x in eqx.filter_jit(type(ltca).solve)(ltca, phase))
-        if ltca is not model:  # scaled: the STE the scaled stiffness gives, k_j = N_j / ste
+        if isinstance(model, Scaled):  # scaled: the STE the scaled stiffness gives, k_j = N_j / ste
             ste = ste / float(model.factor)
         columns["ste_m"] = ste
         columns.update({f"{lab}_load_n": loads[:, i] for i, lab in enumerate(labels)})

@@ -26,19 +26,12 @@ from __future__ import annotations
 import math
 
 import equinox as eqx
-import jax
 import jax.numpy as jnp
 from jaxtyping import Array
 
 from .grid import PhaseGrid
 from .model import DTEModel, Operating
-from .periodic import (
-    CycleCoefficients,
-    SteadyState,
-    _expm_taylor,
-    _magnus_step,
-    gauss_coefficients,
-)
+from .periodic import CycleCoefficients
 
 _GAUSS = (0.5 - math.sqrt(3) / 6, 0.5 + math.sqrt(3) / 6)
 
@@ -73,28 +66,15 @@ def friction_power(pair, mu, speed, loads, s):
     return mu * sliding_rate(pair, speed) * jnp.sum(jnp.abs(loads) * jnp.abs(s - pair.s_P), -1)
 
 
-def _substep_states(model: DTEModel, op: Operating, coef: CycleCoefficients, x0, v0):
-    """Normalised state ``(xi, dxi/dtau)`` at every substep edge, from ``(x0, v0)`` at 0."""
-    c1, c2 = gauss_coefficients(model, op, coef)
-    steps = tuple(s.reshape(-1) for s in _expm_taylor(_magnus_step(coef.grid.h, c1, c2)))
-
-    def step(state, e):
-        x, v = state
-        x1 = e[0] * x + e[1] * v + e[2]
-        v1 = e[3] * x + e[4] * v + e[5]
-        return (x1, v1), (x1, v1)
-
-    _, (xs, vs) = jax.lax.scan(step, (x0, v0), steps)
-    return jnp.concatenate([x0[None], xs]), jnp.concatenate([v0[None], vs])
-
-
 def mean_power_loss(model: DTEModel, op: Operating, coef: CycleCoefficients,
-                    loss: LossCoefficients, ss: SteadyState) -> Array:
-    """Mean mesh friction power loss (W) over one cycle of the steady state ``ss``; jittable,
-    for one (scalar) operating point."""
+                    loss: LossCoefficients, edges) -> Array:
+    """Mean mesh friction power loss (W) over one cycle of a steady state given by its
+    normalised states at every substep edge, ``edges = (xi, dxi/dtau)``
+    (:func:`~gearjax.dynamics.periodic.steady_state_and_edges`); jittable, for one (scalar)
+    operating point."""
     xs = model.static_deflection(op.torque)
     tc = model.pair.mesh_period(op.speed)
-    xe, ve = _substep_states(model, op, coef, ss.xi[0], ss.dxi[0])
+    xe, ve = edges
     h = coef.grid.h.reshape(-1)
     xa, xb, va, vb = xe[:-1], xe[1:], ve[:-1] * h, ve[1:] * h
     damping = 2 * op.zeta * jnp.sqrt(model.pair.effective_mass / model.mean_stiffness)
@@ -107,9 +87,14 @@ def mean_power_loss(model: DTEModel, op: Operating, coef: CycleCoefficients,
               + (-6 * s**2 + 6 * s) * xb + (3 * s**2 - 2 * s) * vb) / h
         delta, rate = x * xs, dx * xs / tc
         k = loss.k[i]
-        normal = k * (delta[:, None] - loss.e[i]) + damping * k * (rate[:, None]
-                                                                   - loss.de[i] / tc)
-        power = op.mu * jnp.sum(jnp.abs(normal) * loss.arm[i], -1) * omega_sum
+        if model.profile_error is None:
+            # e_j = 0 and k_j >= 0: sum_j |N_j| arm_j = |delta + c delta'| sum_j k_j arm_j
+            moment = jnp.abs(delta + damping * rate) * jnp.sum(k * loss.arm[i], -1)
+        else:
+            normal = k * (delta[:, None] - loss.e[i]) + damping * k * (rate[:, None]
+                                                                       - loss.de[i] / tc)
+            moment = jnp.sum(jnp.abs(normal) * loss.arm[i], -1)
+        power = op.mu * moment * omega_sum
         total = total + 0.5 * jnp.sum(h * power)
     return total
 
@@ -134,9 +119,9 @@ _loss_jit = eqx.filter_jit(loss_coefficients)
 
 @eqx.filter_jit
 def _solve_loss(model, op, coef, loss):
-    from .periodic import steady_state
+    from .periodic import steady_state_and_edges
 
-    return mean_power_loss(model, op, coef, loss, steady_state(model, op, coef))
+    return mean_power_loss(model, op, coef, loss, steady_state_and_edges(model, op, coef)[1])
 
 
 def mesh_power_loss(model: DTEModel, op: Operating, samples_per_cycle: int = 256,

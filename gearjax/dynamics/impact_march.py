@@ -13,7 +13,6 @@ switches).
 
 from __future__ import annotations
 
-import diffrax
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -43,6 +42,8 @@ def _field(model: NonlinearModel):
 
 
 def _events(model: NonlinearModel):
+    import diffrax
+
     n = model.n_slots
 
     def make(i):
@@ -64,6 +65,8 @@ def march_segments(model: NonlinearModel, p: Params, y0, ts, jump_ts, *, rtol=1e
 
     Jittable and vmappable over ``p`` and ``y0``.
     """
+    import diffrax
+
     term = diffrax.ODETerm(_field(model))
     event = _events(model)
     controller = diffrax.ClipStepSizeController(

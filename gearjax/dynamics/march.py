@@ -11,7 +11,8 @@ steady state matches the periodic solution to about 1e-8 of its peak-to-peak val
 
 from __future__ import annotations
 
-import diffrax
+from typing import TYPE_CHECKING
+
 import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
@@ -19,6 +20,9 @@ from jaxtyping import Array
 
 from ..errors import GearInputError, SolverError
 from .model import DTEModel, Operating, check_operating, equation_coefficients, slot_sums
+
+if TYPE_CHECKING:
+    import diffrax
 
 
 class MarchResult(eqx.Module):
@@ -56,6 +60,8 @@ def march(model: DTEModel, op: Operating, cycles: int = 60, samples_per_cycle: i
     Raises:
         SolverError: the integration failed.
     """
+    import diffrax
+
     check_operating(op)
     if isinstance(cycles, bool) or not isinstance(cycles, int) or cycles < 1:
         raise GearInputError("cycles", cycles, "must be a whole number >= 1")
@@ -84,6 +90,8 @@ def march(model: DTEModel, op: Operating, cycles: int = 60, samples_per_cycle: i
 
 @eqx.filter_jit
 def _solve(model, y0, args, ts, jump_ts, rtol, atol, solver, max_steps):
+    import diffrax
+
     controller = diffrax.ClipStepSizeController(
         diffrax.PIDController(rtol=rtol, atol=atol, pcoeff=0.4, icoeff=0.3), jump_ts=jump_ts)
     return diffrax.diffeqsolve(

@@ -100,7 +100,11 @@ class DTEModel(eqx.Module):
         return self.pair.transmitted_load(torque) / self.mean_stiffness
 
     def slot_terms(self, tau: ArrayLike) -> dict[str, Array]:
-        """Per-slot ``kappa_j``, ``sigma_j beta_j`` and profile error ``e_j``, ``de_j/dtau``."""
+        """Per-slot ``kappa_j``, ``sigma_j beta_j`` and profile error ``e_j``, ``de_j/dtau``
+        (one compiled call, also when called eagerly)."""
+        return _slot_terms_jit(self, jnp.asarray(tau))
+
+    def _slot_terms(self, tau):
         pair = self.pair
         k = self.stiffness.pair_stiffness(tau)
         u = self.stiffness.slot_roll(tau)
@@ -120,6 +124,9 @@ class DTEModel(eqx.Module):
         jumps = {float(p) % 1.0 for p in self.stiffness.jump_phases()}
         jumps.add(float(self.pair.pitch_point_phase))
         return tuple(sorted(jumps))
+
+
+_slot_terms_jit = eqx.filter_jit(lambda model, tau: model._slot_terms(tau))
 
 
 def check_operating(op: Operating) -> None:

@@ -24,6 +24,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Bool, Complex, Float
 
+from .. import chebyshev
 from ..errors import GearInputError, SolverError, UnstableError
 from .grid import PhaseGrid, build_grid, min_substeps
 from .model import DTEModel, Operating, check_operating, equation_coefficients, slot_sums
@@ -68,26 +69,9 @@ def at_gauss_points(fn, grid: PhaseGrid, degree: int = 16) -> tuple[Array, ...]:
     """A tuple of smooth-piecewise functions of the phase, ``fn(tau) -> (f_1, f_2, ...)``, at
     the grid's Gauss points (each ``(2, M, q)``), by Chebyshev interpolation of ``degree`` on
     every smooth piece from ``degree + 1`` evaluations per piece."""
-    breaks = jnp.asarray(grid.pieces)
-    lo, hi = breaks[:-1], breaks[1:]
-    n = degree + 1
-    x_nodes = np.cos(np.pi * (np.arange(n) + 0.5) / n)  # Chebyshev points of the first kind
-    nodes = 0.5 * (hi - lo)[:, None] * x_nodes + 0.5 * (hi + lo)[:, None]  # (S, n)
-    values = fn(nodes)
-    # coefficients: c_k = (2 - [k == 0]) / n * sum_i f(x_i) T_k(x_i)
-    t_mat = np.cos(np.outer(np.arange(n), np.pi * (np.arange(n) + 0.5) / n)) * 2 / n
-    t_mat[0] /= 2
-    coeffs = [jnp.asarray(f) @ t_mat.T for f in values]  # each (S, n)
-    return tuple(_clenshaw(c[grid.piece_index], grid.piece_x) for c in coeffs)
-
-
-def _clenshaw(c, x):
-    """Chebyshev series ``sum_k c[..., k] T_k(x)`` by Clenshaw's recurrence."""
-    b1 = jnp.zeros_like(x)
-    b2 = jnp.zeros_like(x)
-    for k in range(c.shape[-1] - 1, 0, -1):
-        b1, b2 = 2 * x * b1 - b2 + c[..., k], b1
-    return x * b1 - b2 + c[..., 0]
+    values = fn(jnp.asarray(chebyshev.nodes(grid.pieces, degree)))  # each (S, n)
+    return tuple(chebyshev.clenshaw(chebyshev.coefficients(f, degree)[grid.piece_index],
+                                    grid.piece_x) for f in values)
 
 
 class SteadyState(eqx.Module):
@@ -143,26 +127,33 @@ def _magnus_step(h, c1, c2):
             half * (f1 + f2) + k * (g2 * f1 - g1 * f2))
 
 
-def cycle_map(h, c1, c2):
-    """Affine maps from phase 0 to each output phase ``(k+1)/M`` (six arrays of shape (M,)).
+def substep_maps(h, c1, c2):
+    """The affine map of every substep (six arrays of shape (M, q)).
 
     Args:
         h: substep widths (M, q); c1, c2: :func:`equation_coefficients` at the two Gauss
             points of every substep.
     """
-    steps = _expm_taylor(_magnus_step(h, c1, c2))  # six (M, q) arrays
+    return _expm_taylor(_magnus_step(h, c1, c2))
+
+
+def cycle_map(steps, every_substep: bool = False):
+    """Affine maps from phase 0 to each output phase ``(k+1)/M`` (six arrays of shape (M,)),
+    from the :func:`substep_maps` ``steps``; with ``every_substep`` the maps to the end of
+    every substep instead (six (M, q) arrays, the output phases in the last column)."""
 
     def interval(carry, step_row):
         def substep(p, e):
-            return _matmul_aff(e, p), None
+            p = _matmul_aff(e, p)
+            return p, (p if every_substep else None)
 
-        carry, _ = jax.lax.scan(substep, carry, step_row)
-        return carry, carry
+        carry, parts = jax.lax.scan(substep, carry, step_row)
+        return carry, (parts if every_substep else carry)
 
     one, zero = jnp.ones(()), jnp.zeros(())
     eye = (one, zero, zero, zero, one, zero)
     _, maps = jax.lax.scan(interval, eye, steps)  # outer scan over the M output intervals
-    return maps  # each (M,)
+    return maps
 
 
 def _steady_from_maps(maps, damping_integral):
@@ -265,9 +256,24 @@ def gauss_coefficients(model: DTEModel, op: Operating, coef: CycleCoefficients):
 def steady_state(model: DTEModel, op: Operating, coef: CycleCoefficients) -> SteadyState:
     """Normalised periodic steady state for one (scalar) operating point; jittable."""
     c1, c2 = gauss_coefficients(model, op, coef)
-    maps = cycle_map(coef.grid.h, c1, c2)
+    maps = cycle_map(substep_maps(coef.grid.h, c1, c2))
     damping_integral = -jnp.sum(0.5 * coef.grid.h * (c1[1] + c2[1]))  # int 2 zeta r a dtau
     return _steady_from_maps(maps, damping_integral)
+
+
+def steady_state_and_edges(model: DTEModel, op: Operating, coef: CycleCoefficients):
+    """:func:`steady_state` and the normalised state ``(xi, dxi/dtau)`` at every substep
+    edge (two ``(M q + 1,)`` arrays from phase 0 to 1), from the same substep maps (what the
+    mesh power loss integrates)."""
+    c1, c2 = gauss_coefficients(model, op, coef)
+    maps = cycle_map(substep_maps(coef.grid.h, c1, c2), every_substep=True)
+    damping_integral = -jnp.sum(0.5 * coef.grid.h * (c1[1] + c2[1]))  # int 2 zeta r a dtau
+    ss = _steady_from_maps(tuple(m[:, -1] for m in maps), damping_integral)
+    x0, v0 = ss.xi[0], ss.dxi[0]
+    m11, m12, m13, m21, m22, m23 = (m.reshape(-1) for m in maps)
+    xs = jnp.concatenate([x0[None], m11 * x0 + m12 * v0 + m13])
+    vs = jnp.concatenate([v0[None], m21 * x0 + m22 * v0 + m23])
+    return ss, (xs, vs)
 
 
 class PeriodicResponse(eqx.Module):

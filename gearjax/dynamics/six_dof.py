@@ -40,7 +40,6 @@ from __future__ import annotations
 
 import math
 
-import diffrax
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -452,6 +451,8 @@ def march_6dof(model: SixDOFModel, op: Operating, cycles: int = 80, samples_per_
     """March the twelve physical states from rest at the static mesh deflection (diffrax
     Dopri8, every stiffness jump and the pitch point a step edge). Returns the DTE record and
     the states at the samples (``(cycles * M + 1, 12)``)."""
+    import diffrax
+
     check_operating(op)
     b = model.bearings
     if not np.all(np.isfinite(np.concatenate([np.asarray(b.stiffness_loa),
@@ -485,6 +486,8 @@ def march_6dof(model: SixDOFModel, op: Operating, cycles: int = 80, samples_per_
 
 @eqx.filter_jit
 def _march(model, y0, args, ts, controller, max_steps):
+    import diffrax
+
     return diffrax.diffeqsolve(
         diffrax.ODETerm(six_dof_field(model)), diffrax.Dopri8(), t0=0.0, t1=ts[-1],
         dt0=ts[1] * 1e-2, y0=y0, args=args, saveat=diffrax.SaveAt(ts=ts),

@@ -30,6 +30,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array
 
+from .. import chebyshev
 from .contact import NonlinearModel, Params, region_coefficients, sides, switches
 from .grid import PhaseGrid, build_grid, min_substeps
 from .periodic import RH_MAX, _expm_taylor, _magnus_step, check_substeps
@@ -87,13 +88,8 @@ def switching_coefficients(model: NonlinearModel, grid: PhaseGrid,
     """Interpolate the per-slot terms on every smooth piece; evaluate them on the grid."""
     pieces = jnp.asarray(grid.pieces)
     lo, hi = pieces[:-1], pieces[1:]
-    n = degree + 1
-    x_nodes = np.cos(np.pi * (np.arange(n) + 0.5) / n)
-    nodes = 0.5 * (hi - lo)[:, None] * x_nodes + 0.5 * (hi + lo)[:, None]  # (P, n)
-    data = model.slot_data(nodes)  # (P, n, T)
-    t_mat = np.cos(np.outer(np.arange(n), np.pi * (np.arange(n) + 0.5) / n)) * 2 / n
-    t_mat[0] /= 2
-    cheb = jnp.einsum("kn,pnt->pkt", jnp.asarray(t_mat), data)
+    data = model.slot_data(jnp.asarray(chebyshev.nodes(grid.pieces, degree)))  # (P, n, T)
+    cheb = chebyshev.coefficients(data, degree).swapaxes(1, 2)  # (P, T, K)
     piece = jnp.asarray(grid.piece_index)[0]  # (M, q): piece of each substep's first point
     start = jnp.asarray(grid.start)
     end = start + jnp.asarray(grid.h)
@@ -108,13 +104,8 @@ def switching_coefficients(model: NonlinearModel, grid: PhaseGrid,
 
 
 def _clenshaw(c, x):
-    """``sum_k c[..., k, :] T_k(x)`` for coefficients ``c`` (..., K, T) and points ``x`` (...)."""
-    x = jnp.asarray(x)[..., None]
-    b1 = jnp.zeros(c.shape[:-2] + c.shape[-1:], c.dtype)
-    b2 = jnp.zeros_like(b1)
-    for k in range(c.shape[-2] - 1, 0, -1):
-        b1, b2 = 2 * x * b1 - b2 + c[..., k, :], b1
-    return x * b1 - b2 + c[..., 0, :]
+    """``sum_k c[..., :, k] T_k(x)`` for coefficients ``c`` (..., T, K) and points ``x`` (...)."""
+    return chebyshev.clenshaw(c, jnp.asarray(x)[..., None])
 
 
 compiled_coefficients = eqx.filter_jit(switching_coefficients)

@@ -12,7 +12,6 @@ Friction on the whole normal load only (the physical form).
 
 from __future__ import annotations
 
-import diffrax
 import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
@@ -46,6 +45,8 @@ def march_two_dof(model: DTEModel, op: Operating, cycles: int = 60,
                   samples_per_cycle: int = 256, *, rtol: float = 1e-10,
                   max_steps: int = 2_000_000) -> MarchResult:
     """March the two-DOF equations from the static deflection (on the pinion angle)."""
+    import diffrax
+
     check_operating(op)
     if model.friction_on_elastic_only or model.profile_error is not None:
         raise ValueError("the two-DOF check covers friction on the whole load, no profile error")
@@ -73,6 +74,8 @@ def march_two_dof(model: DTEModel, op: Operating, cycles: int = 60,
 
 @eqx.filter_jit
 def _solve(model, y0, args, ts, jump_ts, rtol, atol, max_steps):
+    import diffrax
+
     controller = diffrax.ClipStepSizeController(
         diffrax.PIDController(rtol=rtol, atol=atol, pcoeff=0.4, icoeff=0.3), jump_ts=jump_ts)
     return diffrax.diffeqsolve(

@@ -39,6 +39,12 @@ class StiffnessModel(eqx.Module):
         tau = jnp.asarray(tau)
         return jnp.mod(tau, 1.0)[..., None] + jnp.asarray(self.slots, dtype=tau.dtype)
 
+    def evaluation_model(self) -> StiffnessModel:
+        """The model as :func:`evaluate_chunked` compiles it: leaves that only describe it
+        (not its stiffness) replaced by fixed-shape ones, so every instance shares one
+        compiled program. Default: the model itself."""
+        return self
+
     def total_stiffness(self, tau: ArrayLike) -> Float[Array, ...]:
         """Total mesh stiffness ``k(tau) = sum_j k_j(tau)`` (N/m)."""
         return self.pair_stiffness(tau).sum(-1)
@@ -69,6 +75,28 @@ class Scaled(StiffnessModel):
 def evaluate(model: StiffnessModel, tau: ArrayLike) -> Array:
     """``model.pair_stiffness(tau)``, compiled (eager evaluation of the heavier models is slow)."""
     return model.pair_stiffness(tau)
+
+
+CHUNK = 256
+"""Phases per compiled call of :func:`evaluate_chunked`."""
+
+
+def evaluate_chunked(model: StiffnessModel, tau) -> np.ndarray:
+    """``model.pair_stiffness(tau)`` for concrete phases of any shape, in compiled calls of a
+    fixed size (:data:`CHUNK` phases): an expensive model (the LTCA) compiles once, whatever
+    the number of phases asked for."""
+    return evaluate_prepared(model.evaluation_model(), tau)
+
+
+def evaluate_prepared(model: StiffnessModel, tau) -> np.ndarray:
+    """:func:`evaluate_chunked` for a model already given as its :meth:`evaluation_model`
+    (for callers that evaluate it many times)."""
+    tau = np.asarray(tau, dtype=float)
+    flat = tau.ravel()
+    pad = (-flat.size) % CHUNK
+    flat = np.concatenate([flat, np.zeros(pad)]).reshape(-1, CHUNK)
+    out = np.concatenate([np.asarray(evaluate(model, jnp.asarray(c))) for c in flat])
+    return out[:tau.size].reshape(*tau.shape, -1)
 
 
 def segment_nodes(breaks: ArrayLike, order: int) -> tuple[np.ndarray, np.ndarray]:

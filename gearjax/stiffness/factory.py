@@ -6,19 +6,35 @@ from pathlib import Path
 
 from ..errors import GearInputError
 from ..gearfile import PairFile
-from ._model import StiffnessModel, mean_stiffness, scale_to_mean
+from ._model import Scaled, StiffnessModel, mean_stiffness, scale_to_mean
 from .energy import PotentialEnergy
 from .ideal import EqualSharing
 from .ltca import LoadedContact
 from .tables import PairCurve, load_pair_curve, load_static_analysis
+from .tabulated import Tabulated
 
 MODELS = ("ideal", "analytical", "ltca", "table")
+
+
+def unwrap(stiffness):
+    """The model under any :class:`Scaled` and :class:`Tabulated` wrappers."""
+    while isinstance(stiffness, (Scaled, Tabulated)):
+        stiffness = stiffness.base if isinstance(stiffness, Scaled) else stiffness.source
+    return stiffness
+
+
+def class_name(stiffness) -> str:
+    """The model's class with its wrappers, e.g. ``Scaled(Tabulated(LoadedContact))``."""
+    inner = (stiffness.base if isinstance(stiffness, Scaled) else
+             stiffness.source if isinstance(stiffness, Tabulated) else None)
+    name = type(stiffness).__name__
+    return f"{name}({class_name(inner)})" if inner is not None else name
 
 
 def model_name(stiffness) -> str:
     """The CLI name of a stiffness model (``ideal``, ``analytical``, ``ltca``, ``table``),
     with ``(scaled to a mean)`` when it is scaled."""
-    base = getattr(stiffness, "base", stiffness)
+    base = unwrap(stiffness)
     if isinstance(stiffness, EqualSharing):
         name = "ideal"
     elif isinstance(base, LoadedContact):
@@ -29,7 +45,7 @@ def model_name(stiffness) -> str:
         name = "analytical"
     else:
         name = type(base).__name__
-    return name + (" (scaled to a mean)" if base is not stiffness else "")
+    return name + (" (scaled to a mean)" if isinstance(stiffness, Scaled) else "")
 
 
 def load_table(pair, path: str | Path):
@@ -51,6 +67,7 @@ def build_stiffness(
     table: str | Path | None = None,
     torque: float | None = None,
     mean: float | None = None,
+    tabulate: bool = True,
 ) -> StiffnessModel:
     """Make a stiffness model.
 
@@ -63,6 +80,9 @@ def build_stiffness(
         torque: pinion torque (N m) for ``ltca``; default the file's ``operating.input_torque``.
         mean: scale the model to this mean mesh stiffness (N/m). For ``ideal`` the default is
             the mean of the potential-energy model.
+        tabulate: hand the ``ltca`` model over as its :class:`Tabulated` interpolant (one
+            contact analysis at build time instead of one per call; agrees to about 1e-12,
+            but is not differentiable with respect to the contact analysis's own inputs).
     """
     pair = pair_file.pair
     if model not in MODELS:
@@ -83,4 +103,6 @@ def build_stiffness(
             raise GearInputError("--torque", None, "is required by the ltca model (no "
                                  "operating.input_torque in the gear file)")
         base = LoadedContact(pair, base, torque, relief=pair_file.tip_relief())
+        if tabulate:
+            base = Tabulated(base)
     return scale_to_mean(base, mean) if mean is not None else base

@@ -34,7 +34,7 @@ from jaxtyping import Array, ArrayLike, Float
 
 from ..errors import GearInputError
 from ..geometry import GearPair, involute
-from ._model import StiffnessModel
+from ._model import StiffnessModel, evaluate_prepared
 
 EXTENSION = 0.5
 """How far outside the path (mesh cycles) early or late corner contact is searched."""
@@ -187,17 +187,21 @@ class LoadedContact(StiffnessModel):
     def jump_phases(self):
         return tuple(float(k) for k in np.asarray(self.kinks))
 
+    def evaluation_model(self):
+        return eqx.tree_at(lambda m: m.kinks, self, jnp.zeros(0))
+
     def _find_kinks(self) -> tuple[float, ...]:
-        """Phases where a pair starts or stops carrying load (kinks), by bisection."""
-        loads_of = _loaded_jit
+        """Phases where a pair starts or stops carrying load (kinks), by bisection (all
+        evaluations in one compiled program, :func:`evaluate_prepared`)."""
+        model = self.evaluation_model()
         tau = np.linspace(0.0, 1.0, 4097)
-        on = np.asarray(loads_of(self, jnp.asarray(tau)))
+        on = evaluate_prepared(model, tau) > 0
         rows, slots = np.nonzero(on[1:] != on[:-1])
         lo, hi = tau[rows], tau[rows + 1]
         start_on = on[rows, slots]
         for _ in range(52):
             mid = 0.5 * (lo + hi)
-            now = np.asarray(loads_of(self, jnp.asarray(mid)))[np.arange(mid.size), slots]
+            now = (evaluate_prepared(model, mid) > 0)[np.arange(mid.size), slots]
             same = now == start_on
             lo, hi = np.where(same, mid, lo), np.where(same, hi, mid)
         kinks = {float(x) % 1.0 for x in 0.5 * (lo + hi)}
@@ -212,8 +216,3 @@ class LoadedContact(StiffnessModel):
                 s = lam if i == 0 else float(p.line_of_action_length) - lam
                 kinks.add(((s - float(p.s_A)) / float(p.base_pitch)) % 1.0)
         return tuple(sorted(kinks))
-
-
-@eqx.filter_jit
-def _loaded_jit(model: LoadedContact, tau):
-    return model.pair_loads(tau) > 0

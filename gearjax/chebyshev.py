@@ -1,0 +1,52 @@
+"""Piecewise Chebyshev interpolation of smooth-piecewise functions of the mesh phase.
+
+Used wherever an expensive function of the phase (a stiffness model, the slot sums of the
+equation) is needed at many phases: it is evaluated once at ``degree + 1`` Chebyshev points of
+the first kind on every smooth piece, and the interpolant is summed by Clenshaw's recurrence.
+For a function analytic on each piece the error falls geometrically with the degree (near
+round-off at degree 16 on pieces of 1/16 cycle or less; tested for the stiffness models).
+"""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+import numpy as np
+
+
+def nodes(breaks, degree: int):
+    """Chebyshev points on each piece between sorted ``breaks``: shape ``(pieces, degree+1)``
+    (a NumPy array for concrete ``breaks``, traceable otherwise)."""
+    xp = np if isinstance(breaks, (np.ndarray, list, tuple)) else jnp
+    breaks = xp.asarray(breaks, dtype=float)
+    lo, hi = breaks[:-1], breaks[1:]
+    n = degree + 1
+    x = np.cos(np.pi * (np.arange(n) + 0.5) / n)
+    return 0.5 * (hi - lo)[:, None] * x + 0.5 * (hi + lo)[:, None]
+
+
+def coefficients(values, degree: int):
+    """Chebyshev coefficients from values at :func:`nodes` (node axis first after the pieces:
+    ``values`` of shape ``(pieces, degree+1, ...)``; result the same shape, coefficient axis in
+    place of the node axis)."""
+    n = degree + 1
+    t_mat = np.cos(np.outer(np.arange(n), np.pi * (np.arange(n) + 0.5) / n)) * 2 / n
+    t_mat[0] /= 2
+    return jnp.tensordot(jnp.asarray(t_mat), jnp.asarray(values), axes=([1], [1])).swapaxes(0, 1)
+
+
+def clenshaw(c, x):
+    """``sum_k c[..., k] T_k(x)`` by Clenshaw's recurrence (``c`` broadcast against ``x``)."""
+    b1 = jnp.zeros_like(x)
+    b2 = jnp.zeros_like(x)
+    for k in range(c.shape[-1] - 1, 0, -1):
+        b1, b2 = 2 * x * b1 - b2 + c[..., k], b1
+    return x * b1 - b2 + c[..., 0]
+
+
+def locate(breaks, tau):
+    """Piece index and local coordinate in [-1, 1] of phases ``tau`` in [0, 1): each piece is
+    closed on the left, ``[b_i, b_{i+1})``."""
+    breaks = jnp.asarray(breaks)
+    i = jnp.clip(jnp.searchsorted(breaks, tau, side="right") - 1, 0, breaks.size - 2)
+    lo, hi = breaks[i], breaks[i + 1]
+    return i, (2 * tau - lo - hi) / (hi - lo)
