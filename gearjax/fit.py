@@ -13,6 +13,16 @@ the cross-correlation with the model at the initial guess. Standard errors come 
 Gauss-Newton covariance ``s^2 (J^T J)^-1`` in the physical parameters, ``s^2`` the residual
 variance; a warning is raised when ``J^T J`` is (nearly) singular in a fitted direction or a
 relative standard error exceeds 1: that parameter is not identifiable from the data given.
+
+Objectives that are not plain least squares go to optax (``optimizer="lbfgs"``: L-BFGS with
+its zoom line search; or ``"adam"``), on the same parameters (offsets in units of the largest
+trace's peak-to-peak, so every unknown is of order one), with reverse-mode gradients through
+the solver. ``loss="huber"`` is the robust choice for traces with outliers or dropouts: the
+residuals are first scaled by each trace's noise level (the median absolute deviation of a
+least-squares pass, which outliers barely move), then the Huber loss with the classic
+threshold of 1.345 noise levels (95 % efficiency for Gaussian noise) is minimised. Standard
+errors of a Huber fit are the Gauss-Newton ones with the Huber weights ``psi(r)/r`` (the
+iteratively reweighted least-squares covariance), an approximation.
 """
 
 from __future__ import annotations
@@ -129,9 +139,12 @@ class FitResult:
     warnings: list[str] = field(default_factory=list)
     model_traces: list[np.ndarray] = field(default_factory=list)
     reason: str = ""  # why it is not converged ("" when it is)
+    loss: str = "l2"
+    optimizer: str = "lm"
 
     def as_dict(self) -> dict:
-        out = {"converged": self.converged, "reason": self.reason,
+        out = {"converged": self.converged, "reason": self.reason, "loss": self.loss,
+               "optimizer": self.optimizer,
                "iterations": self.iterations,
                "rms_residual_m": self.rms_residual_m, "phases": self.phases,
                "offsets_m": self.offsets_m, "warnings": self.warnings}
@@ -197,6 +210,59 @@ def _least_squares(problem, solver, y0, max_steps):
                               throw=False, options={"jac": "fwd"})
 
 
+HUBER_DELTA = 1.345
+"""Huber threshold in noise levels (95 % asymptotic efficiency for Gaussian noise)."""
+
+LOSSES = ("l2", "huber")
+OPTIMIZERS = ("lm", "lbfgs", "adam")
+
+
+def _per_residual_loss(r, loss: str):
+    if loss == "huber":
+        a = jnp.abs(r)
+        return jnp.where(a <= HUBER_DELTA, 0.5 * r**2, HUBER_DELTA * (a - 0.5 * HUBER_DELTA))
+    return 0.5 * r**2
+
+
+@eqx.filter_jit
+def _optax_minimise(problem, y0, loss: str, optimizer: str, max_steps: int, gtol: float):
+    """Minimise ``sum loss(residuals)`` with optax from ``y0 = (theta, phases, offsets)``.
+
+    Returns ``(y, steps, grad_norm)``; the offsets are optimised in units of ``scale_d``."""
+    import optax
+
+    def objective(z):
+        theta, phases, offsets = z
+        r = problem.residuals(problem.physical(theta), phases, offsets * problem.scale_d)
+        return jnp.sum(_per_residual_loss(r, loss))
+
+    theta, phases, offsets = y0
+    z0 = (theta, phases, offsets / problem.scale_d)
+    opt = optax.lbfgs() if optimizer == "lbfgs" else optax.adam(1e-2)
+    value_and_grad = optax.value_and_grad_from_state(objective)
+
+    def gnorm(g):
+        return jnp.sqrt(sum(jnp.sum(x**2) for x in jax.tree_util.tree_leaves(g)))
+
+    def step(carry):
+        z, state, k, _ = carry
+        value, grad = value_and_grad(z, state=state)
+        if optimizer == "lbfgs":
+            updates, state = opt.update(grad, state, z, value=value, grad=grad,
+                                        value_fn=objective)
+        else:
+            updates, state = opt.update(grad, state, z)
+        return optax.apply_updates(z, updates), state, k + 1, gnorm(grad) / (1 + value)
+
+    def more(carry):
+        _, _, k, g = carry
+        return (k < max_steps) & (g > gtol)
+
+    z, _, steps, g = jax.lax.while_loop(more, step, (z0, opt.init(z0), 0, jnp.inf))
+    theta, phases, offsets = z
+    return (theta, phases, offsets * problem.scale_d), steps, g
+
+
 @eqx.filter_jit
 def _cycles(problem, p):
     return problem.cycles(p)
@@ -221,6 +287,24 @@ def _model_traces(problem, p, phases, offsets):
     return problem.model_traces(p, phases, offsets)
 
 
+def _noise_rms(residual, n_par):
+    return float(np.sqrt(np.sum(residual**2) / max(residual.size - n_par, 1)))
+
+
+def _noise_mad(residual, n_par):
+    """Noise level from the median absolute deviation (outliers barely move it)."""
+    return float(1.4826 * np.median(np.abs(residual - np.median(residual))))
+
+
+def _run_optax(problem, y0, loss, optimizer, max_steps):
+    """:func:`_optax_minimise`, and whether it converged (``(y, steps, converged, why)``)."""
+    y, steps, g = _optax_minimise(problem, y0, loss, optimizer, max_steps, 1e-9)
+    steps, g = int(steps), float(g)
+    ok = bool(g <= (1e-9 if optimizer == "lbfgs" else 1e-5))
+    why = "" if ok else f"{optimizer} stopped after {steps} steps, relative gradient {g:.3g}"
+    return y, steps, ok, why
+
+
 def fit(
     model: DTEModel,
     traces: list[Trace],
@@ -233,12 +317,27 @@ def fit(
     rtol: float = 1e-8,
     atol: float = 1e-10,
     max_steps: int = 200,
+    loss: str = "l2",
+    optimizer: str | None = None,
 ) -> FitResult:
     """Fit ``fit`` (a subset of ``mu``, ``damping_ratio``, ``stiffness_scale``) to ``traces``.
 
     The others stay at the values given (``mu``, ``damping_ratio`` and ``stiffness_scale`` are
-    the starting guesses of the fitted ones). Returns a :class:`FitResult`.
+    the starting guesses of the fitted ones). ``loss``: ``l2`` (least squares) or ``huber``
+    (robust to outliers); ``optimizer``: ``lm`` (Levenberg-Marquardt, the default for ``l2``),
+    ``lbfgs`` (optax, the default for ``huber``) or ``adam`` (optax; ``max_steps`` then counts
+    Adam steps, give thousands). Returns a :class:`FitResult`.
     """
+    if loss not in LOSSES:
+        raise GearInputError("loss", loss, f"must be one of {', '.join(LOSSES)}")
+    optimizer = optimizer or ("lm" if loss == "l2" else "lbfgs")
+    if optimizer not in OPTIMIZERS:
+        raise GearInputError("optimizer", optimizer, f"must be one of {', '.join(OPTIMIZERS)}")
+    if optimizer == "lm" and loss != "l2":
+        raise GearInputError("optimizer", optimizer, f"solves least squares only; the {loss} "
+                             "loss needs lbfgs or adam")
+    if isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps < 1:
+        raise GearInputError("max_steps", max_steps, "must be a whole number >= 1")
     fit = tuple(fit)
     for name in fit:
         if name not in PARAMETERS:
@@ -293,23 +392,34 @@ def fit(
     theta0 = jnp.log(jnp.asarray([start[n] for n in fit], dtype=float))
     y0 = (theta0, jnp.asarray(phases0), jnp.asarray(offsets0))
     solver = optx.LevenbergMarquardt(rtol=rtol, atol=atol)
-    sol = _least_squares(problem, solver, y0, max_steps)
-    iterations = int(sol.stats["num_steps"])
-    if len(checked) > 1:
-        # traces may differ in noise: weight each by its own residual level, and refit
-        theta, phases, offsets = sol.value
+    noise_of = _noise_rms if loss == "l2" else _noise_mad
+    if optimizer == "lm":
+        sol = _least_squares(problem, solver, y0, max_steps)
+        y, iterations = sol.value, int(sol.stats["num_steps"])
+        converged = bool(sol.result == optx.RESULTS.successful)
+        stop = str(sol.result)
+    else:
+        y, iterations, converged, stop = _run_optax(problem, y0, "l2", optimizer, max_steps)
+    if len(checked) > 1 or loss == "huber":
+        # traces may differ in noise: weight each by its own residual level, and refit (the
+        # Huber loss needs the residuals in noise levels)
+        theta, phases, offsets = y
         pred = _model_traces(problem, problem.physical(theta), phases, offsets)
         n_par = (len(fit) + 2 * len(checked)) / len(checked)
-        noise = np.array([np.sqrt(np.sum((np.asarray(pk) - c[1]) ** 2)
-                                  / max(c[1].size - n_par, 1))
+        noise = np.array([noise_of(np.asarray(pk) - c[1], n_par)
                           for pk, c in zip(pred, checked, strict=True)])
         noise = np.maximum(noise, 1e-12 * float(problem.scale_d))
         problem = eqx.tree_at(lambda q: q.weights, problem,
                               jnp.asarray(float(problem.scale_d) / noise))
-        sol = _least_squares(problem, solver, sol.value, max_steps)
-        iterations += int(sol.stats["num_steps"])
-    theta, phases, offsets = sol.value
-    converged = bool(sol.result == optx.RESULTS.successful)
+        if optimizer == "lm":
+            sol = _least_squares(problem, solver, y, max_steps)
+            y, converged = sol.value, bool(sol.result == optx.RESULTS.successful)
+            iterations += int(sol.stats["num_steps"])
+            stop = str(sol.result)
+        else:
+            y, more, converged, stop = _run_optax(problem, y, loss, optimizer, max_steps)
+            iterations += more
+    theta, phases, offsets = y
     p_hat = problem.physical(theta)
     est = {n: float(p_hat[i]) for i, n in enumerate(PARAMETERS)}
 
@@ -317,6 +427,9 @@ def fit(
     # residuals and Jacobian are both in units of scale_d, which cancels.
     r, jac = (np.asarray(x) for x in _jacobian(problem, p_hat, phases, offsets))
     dof = max(jac.shape[0] - jac.shape[1], 1)
+    if loss == "huber":  # IRLS: Huber weights psi(r)/r on the rows
+        w = np.sqrt(np.minimum(1.0, HUBER_DELTA / np.maximum(np.abs(r), 1e-300)))
+        r, jac = r * w, jac * w[:, None]
     s2 = float(r @ r) / dof
     jtj = jac.T @ jac
     col = np.sqrt(np.maximum(np.diag(jtj), 1e-300))
@@ -341,7 +454,7 @@ def fit(
     # the residual of the best constant per trace: a fit must explain more than that
     spread = float(np.sqrt(np.mean(np.concatenate([(c[1] - c[1].mean()) ** 2
                                                     for c in checked]))))
-    reason = "" if converged else f"the optimiser stopped: {sol.result}"
+    reason = "" if converged else f"the optimiser stopped: {stop}"
     finite = all(math.isfinite(v) for v in (*est.values(), *std.values(), rms))
     if not finite:
         converged, reason = False, "non-finite estimates or residual"
@@ -354,4 +467,4 @@ def fit(
         offsets_m=[float(x) for x in offsets], rms_residual_m=rms,
         iterations=iterations, converged=converged, covariance=cov[
             :len(fit), :len(fit)], fitted=fit, warnings=warns, model_traces=model_traces,
-        reason=reason)
+        reason=reason, loss=loss, optimizer=optimizer)

@@ -122,3 +122,21 @@ def test_unstable_cli_reports_and_fails(tmp_path):
     assert result.returncode == 3
     assert "unstable" in result.stderr and "Traceback" not in result.stderr
     assert not (tmp_path / "u.csv").exists()
+
+
+def test_second_run_compiles_nothing(tmp_path):
+    """With the compilation cache on (the CLI's default), a second run of a command loads
+    every XLA program it needs from the cache and compiles none."""
+    import os
+
+    env = {**os.environ, "GEARJAX_CACHE_DIR": str(tmp_path / "cache"), "JAX_LOG_COMPILES": "1"}
+    args = [sys.executable, "-m", "gearjax.cli", "stiffness", "--preset", "nasa-art", "--model",
+            "ltca", "--samples-per-cycle", "64", "--out", str(tmp_path / "k.csv")]
+    runs = [subprocess.run(args, capture_output=True, text=True, env=env, cwd=tmp_path)
+            for _ in range(2)]
+    for r in runs:
+        assert r.returncode == 0, r.stderr[-2000:]
+    finished = [r.stderr.count("Finished XLA compilation") for r in runs]
+    hits = [r.stderr.count("Persistent compilation cache hit") for r in runs]
+    assert finished[0] > 10 and hits[0] < finished[0]  # the first run compiled
+    assert hits[1] == finished[1] == finished[0]  # the second loaded all, compiled none

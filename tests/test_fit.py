@@ -182,3 +182,61 @@ def test_trace_from_xarray():
     np.testing.assert_array_equal(tt, t)
     with pytest.raises(GearInputError, match="metres"):
         trace_from_dataarray(da.assign_attrs(units="um"))
+
+
+def test_robust_fit_with_outliers(setup):
+    """Traces with 5 % outliers (spikes of half the peak-to-peak, as dropouts and encoder
+    glitches give): least squares is pulled off the truth, the Huber loss (optax L-BFGS) is
+    not; on clean traces L-BFGS on the least-squares objective lands where LM does."""
+    pf, model, clean = setup
+    rng = np.random.default_rng(5)
+    traces = _noisy(pf, clean, 3)
+    for tr in traces:
+        k = rng.choice(tr.dte_m.size, tr.dte_m.size // 20, replace=False)
+        tr.dte_m[k] += rng.choice([-1.0, 1.0], k.size) * 0.5 * np.ptp(tr.dte_m)
+    names = ("mu", "damping_ratio")
+    l2 = fit(model, traces, names, mu=0.3, damping_ratio=0.2)
+    hub = fit(model, traces, names, mu=0.3, damping_ratio=0.2, loss="huber")
+    assert hub.converged and hub.optimizer == "lbfgs" and hub.loss == "huber"
+    for name, truth in (("mu", MU), ("damping_ratio", ZETA)):
+        err_l2 = abs(l2.estimates[name] - truth)
+        err_hub = abs(hub.estimates[name] - truth)
+        assert err_hub < 0.05 * truth and err_hub < 3 * hub.std_errors[name], name
+        assert hub.std_errors[name] < l2.std_errors[name], name
+        assert err_hub < err_l2, name
+    clean_traces = _noisy(pf, clean, 4)
+    lm = fit(model, clean_traces, names, mu=0.3, damping_ratio=0.2)
+    lb = fit(model, clean_traces, names, mu=0.3, damping_ratio=0.2, optimizer="lbfgs")
+    assert lb.converged
+    for name in names:
+        assert lb.estimates[name] == pytest.approx(lm.estimates[name], rel=1e-5)
+        assert lb.std_errors[name] == pytest.approx(lm.std_errors[name], rel=1e-3)
+
+
+@pytest.mark.parametrize("kwargs, words", [
+    ({"loss": "cauchy"}, ["loss", "cauchy", "huber"]),
+    ({"optimizer": "sgd"}, ["optimizer", "sgd", "lbfgs"]),
+    ({"loss": "huber", "optimizer": "lm"}, ["optimizer", "least squares"]),
+    ({"max_steps": 0}, ["max_steps", ">= 1"]),
+])
+def test_bad_fit_options(setup, kwargs, words):
+    pf, model, clean = setup
+    with pytest.raises(GearInputError) as err:
+        fit(model, _noisy(pf, clean, 0), **kwargs)
+    assert all(w in str(err.value) for w in words), str(err.value)
+
+
+def test_fit_cli_robust_options(setup, tmp_path, capsys):
+    pf, model, clean = setup
+    t, d, sp = clean[0]
+    path = tmp_path / "trace.csv"
+    np.savetxt(path, np.column_stack([t, d]), delimiter=",", header="time_s,dte_m",
+               comments="", fmt="%.15g")
+    base = ["fit", "--trace", str(path), "--preset", "nasa-art", "--speed-rpm", str(SPEEDS[0])]
+    assert main([*base, "--loss", "huber", "--optimizer", "lm"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--optimizer" in err[0] and "huber" in err[0]
+    with pytest.raises(SystemExit) as ex:
+        main([*base, "--loss", "cauchy"])
+    assert ex.value.code == 2
+    assert "--loss" in capsys.readouterr().err

@@ -30,8 +30,9 @@ TARGETS = {  # issue 13, on a 2-core CPU: (first run, second run) in seconds
 }
 
 
-def run(args, cache: Path, cwd: Path, log_compiles: bool = True) -> tuple[float, int, float]:
-    """Wall time, number of XLA compilations and their total seconds of one command."""
+def run(args, cache: Path, cwd: Path, log_compiles: bool = True) -> tuple[float, int, int, float]:
+    """Wall time, XLA programs compiled, programs loaded from the cache, and the seconds both
+    took, of one command."""
     env = {**os.environ, "GEARJAX_CACHE_DIR": str(cache), "JAX_LOG_COMPILES": "1"}
     if not log_compiles:
         env.pop("JAX_LOG_COMPILES")
@@ -42,7 +43,8 @@ def run(args, cache: Path, cwd: Path, log_compiles: bool = True) -> tuple[float,
         sys.exit(f"{' '.join(args)} failed:\n{res.stderr[-3000:]}")
     times = [float(x) for x in re.findall(r"Finished XLA compilation of .* in ([0-9.e-]+) sec",
                                           res.stderr)]
-    return wall, len(times), sum(times)
+    hits = res.stderr.count("Persistent compilation cache hit")
+    return wall, len(times) - hits, hits, sum(times)
 
 
 def main(argv=None):
@@ -74,18 +76,19 @@ def main(argv=None):
                      log_compiles=False)[0] for _ in range(3)]
         print(f"floor: a Python process that imports jax: {min(floor):.2f} s "
               "(best of 3)\n")
-        print(f"{'command':30s} {'first run':>10s} {'compiles':>9s} {'second run':>11s} "
-              f"{'compiles':>9s} {'target':>12s}")
+        print(f"{'command':30s} {'first run':>10s} {'programs':>14s} {'second run':>11s} "
+              f"{'programs':>14s} {'target':>12s}")
         for name, cmd in commands.items():
             cache = work / f"cache-{len(name)}-{name.split()[0]}"
             first = run(cmd, cache, work)
             second = run(cmd, cache, work)
             target = TARGETS[name]
-            print(f"{name:30s} {first[0]:9.2f}s {first[1]:4d}/{first[2]:5.1f}s "
-                  f"{second[0]:10.2f}s {second[1]:4d}/{second[2]:5.1f}s "
+            print(f"{name:30s} {first[0]:9.2f}s {first[1]:4d}+{first[2]:3d} {first[3]:5.1f}s "
+                  f"{second[0]:10.2f}s {second[1]:4d}+{second[2]:3d} {second[3]:5.1f}s "
                   f"{target[0]:5.1f}/{target[1]:.1f} s")
-        print("\ncompiles: number of XLA compilations / their total seconds "
-              "(JAX_LOG_COMPILES=1; a cache hit is not counted)")
+        print("\nprograms: XLA programs compiled + loaded from the cache, and the seconds "
+              "both took (JAX_LOG_COMPILES=1); the rest of a run is Python start-up, imports, "
+              "tracing and lowering (which the cache cannot skip) and the computation")
 
 
 if __name__ == "__main__":

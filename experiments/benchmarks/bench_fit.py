@@ -89,6 +89,32 @@ def main():
           f"mu = {mu_sp:.5f}, zeta = {zeta_sp:.5f}")
     print(f"RATIO warm: SciPy-FD / gearjax = {t_scipy / t_warm:.1f}x")
 
+    # the objectives and optimisers on the same traces, and on the traces with 5 % outliers
+    spiked = []
+    for tr in traces:
+        d = tr.dte_m.copy()
+        k = rng.choice(d.size, d.size // 20, replace=False)
+        d[k] += rng.choice([-1.0, 1.0], k.size) * 0.5 * np.ptp(d)
+        spiked.append(Trace(tr.time_s, d, tr.speed, tr.torque))
+    print("objectives and optimisers (cold = first call of that combination in this process)")
+    print(f"  {'traces':9s} {'loss':6s} {'optimizer':9s} {'cold':>7s} {'warm':>7s} {'steps':>6s}"
+          f"  {'mu':>16s}  {'zeta':>16s}")
+    for label, data in (("clean", traces), ("outliers", spiked)):
+        for loss, opt, steps in (("l2", "lm", 200), ("l2", "lbfgs", 200),
+                                 ("huber", "lbfgs", 200), ("l2", "adam", 2000)):
+            times = []
+            for _ in range(2):
+                t0 = time.perf_counter()
+                r = fit(model, data, mu=0.3, damping_ratio=0.2, loss=loss, optimizer=opt,
+                        max_steps=steps)
+                times.append(time.perf_counter() - t0)
+            e, sd = r.estimates, r.std_errors
+            print(f"  {label:9s} {loss:6s} {opt:9s} {times[0]:6.2f}s {times[1]:6.2f}s "
+                  f"{r.iterations:6d}  {e['mu']:.5f}+-{sd['mu']:.5f}  "
+                  f"{e['damping_ratio']:.5f}+-{sd['damping_ratio']:.5f}"
+                  + ("" if r.converged else f"  NOT CONVERGED: {r.reason}"))
+    print(f"  truth: mu = {MU}, zeta = {ZETA}")
+
 
 if __name__ == "__main__":
     main()

@@ -44,6 +44,12 @@ def add_parser(sub) -> None:
                    help="the paper's Eq. 9 variant (default off)")
     p.add_argument("--samples-per-cycle", type=int, default=256, metavar="N",
                    help=f"model samples per mesh cycle, 8 to {MAX_SAMPLES} (default 256)")
+    p.add_argument("--loss", default="l2", choices=("l2", "huber"),
+                   help="l2: least squares; huber: robust to outliers and dropouts (residuals "
+                   "in noise levels, threshold 1.345) (default l2)")
+    p.add_argument("--optimizer", choices=("lm", "lbfgs", "adam"),
+                   help="lm: Levenberg-Marquardt (optimistix; least squares only); lbfgs, "
+                   "adam: optax (default lm for l2, lbfgs for huber)")
     p.add_argument("--plot", metavar="FILE.png", help="measured and fitted traces "
                    "(default: none)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
@@ -73,6 +79,9 @@ def run(args) -> None:
     mu0 = number("--mu0", args.mu0, 0.0, 10.0, open_low="mu" in names)
     zeta = number("--damping-ratio", args.damping_ratio, 0.0, 100.0,
                   open_low="damping_ratio" in names)
+    if args.optimizer == "lm" and args.loss != "l2":
+        raise GearInputError("--optimizer", "lm", f"solves least squares only; --loss "
+                             f"{args.loss} needs lbfgs or adam")
     pair_file = load(args)
     torque_value = torque(args, pair_file)
     traces = []
@@ -85,7 +94,9 @@ def run(args) -> None:
           "(compiling the steady-state solver first) ...", file=sys.stderr)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", IdentifiabilityWarning)
-        result = fit(model, traces, names, mu=mu0, damping_ratio=zeta, samples_per_cycle=n)
+        result = fit(model, traces, names, mu=mu0, damping_ratio=zeta, samples_per_cycle=n,
+                     loss=args.loss, optimizer=args.optimizer,
+                     max_steps=2000 if args.optimizer == "adam" else 200)
     for w in caught:
         print(f"gearjax: warning: {w.message}", file=sys.stderr)
     if not result.converged:
@@ -115,4 +126,5 @@ def run(args) -> None:
         print(f"{x:18s} {summary[x]:.5g}" + (f" +- {summary[x + '_std']:.3g}" if fitted
                                                else " (fixed)"))
     print(f"{'rms residual':18s} {summary['rms_residual_m']:.4g} m")
-    print(f"{'iterations':18s} {summary['iterations']} (converged)")
+    print(f"{'iterations':18s} {summary['iterations']} (converged; {summary['optimizer']}, "
+          f"{summary['loss']} loss)")

@@ -15,3 +15,4 @@ from .ltca import TipRelief as TipRelief
 from .tables import PairCurve as PairCurve
 from .tables import load_pair_curve as load_pair_curve
 from .tables import load_static_analysis as load_static_analysis
+from .tabulated import Tabulated as Tabulated
