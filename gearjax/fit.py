@@ -246,11 +246,12 @@ def _optax_minimise(problem, y0, loss: str, optimizer: str, max_steps: int, gtol
 
     def step(carry):
         z, state, k, _ = carry
-        value, grad = value_and_grad(z, state=state)
-        if optimizer == "lbfgs":
+        if optimizer == "lbfgs":  # the line search keeps the value and gradient it found
+            value, grad = value_and_grad(z, state=state)
             updates, state = opt.update(grad, state, z, value=value, grad=grad,
                                         value_fn=objective)
         else:
+            value, grad = jax.value_and_grad(objective)(z)
             updates, state = opt.update(grad, state, z)
         return optax.apply_updates(z, updates), state, k + 1, gnorm(grad) / (1 + value)
 
