@@ -18,14 +18,10 @@ import argparse
 import time
 
 import numpy as np
+from paper_grid import MUS, SPEEDS_RPM, paper_model, time_sweep
 from scipy.integrate import solve_ivp
 
-import gearjax
-from gearjax.dynamics import DTEModel
 from gearjax.stiffness import evaluate
-from gearjax.stiffness.factory import build_stiffness
-from gearjax.study import paper_mean_stiffness
-from gearjax.sweep import sweep
 
 CYCLES = 60
 RTOL = 1e-7
@@ -65,18 +61,10 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--points", type=int, default=12, help="SciPy points timed")
     args = parser.parse_args(argv)
-    pf = gearjax.load_preset("nasa-art")
+    pf, model, _ = paper_model()
     torque = pf.input_torque
-    model = DTEModel(build_stiffness(pf, "ltca", mean=paper_mean_stiffness()))
-    speeds = np.arange(1000.0, 15000.0 + 5, 10.0)
-    mus = [0.0, 0.1]
-    ds = sweep(model, speeds, mus, [0.05], [torque], progress=False)
-    runs = []
-    for _ in range(3):
-        t = time.perf_counter()
-        ds = sweep(model, speeds, mus, [0.05], [torque], progress=False)
-        runs.append(time.perf_counter() - t)
-    warm = float(np.median(runs))
+    speeds, mus = SPEEDS_RPM, list(MUS)
+    ds, _, warm = time_sweep(model, torque)
     n_points = ds["dte_ptp_m"].size
     pick = np.linspace(0, speeds.size - 1, max(args.points // 2, 1)).astype(int)
     errors, t_scipy = [], 0.0

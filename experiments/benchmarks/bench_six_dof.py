@@ -20,15 +20,12 @@ import os
 import time
 
 import numpy as np
+from paper_grid import MUS, SPEEDS_RPM, paper_model, time_sweep
 from scipy.integrate import solve_ivp
 
-import gearjax
 from gearjax.dynamics import DTEModel, Operating, rpm
 from gearjax.dynamics import six_dof as s6
 from gearjax.stiffness import evaluate
-from gearjax.stiffness.factory import build_stiffness
-from gearjax.study import paper_mean_stiffness
-from gearjax.sweep import sweep
 
 RTOL = 1e-7
 
@@ -87,23 +84,11 @@ def main(argv=None):
                         help="SciPy points timed (spread over the speed range, mu = 0.1)")
     args = parser.parse_args(argv)
 
-    pf = gearjax.load_preset("nasa-art")
+    pf, mesh, t_model = paper_model()
     torque = pf.input_torque
-    t = time.perf_counter()
-    mesh = DTEModel(build_stiffness(pf, "ltca", mean=paper_mean_stiffness()))
-    t_model = time.perf_counter() - t
     b = pf.bearings()
-    speeds = np.arange(1000.0, 15000.0 + 5, 10.0)
-    mus = [0.0, 0.1]
-    t = time.perf_counter()
-    ds = sweep(mesh, speeds, mus, [0.05], [torque], progress=False, bearings=b)
-    cold = time.perf_counter() - t
-    warm_runs = []
-    for _ in range(2):
-        t = time.perf_counter()
-        ds = sweep(mesh, speeds, mus, [0.05], [torque], progress=False, bearings=b)
-        warm_runs.append(time.perf_counter() - t)
-    warm = float(np.median(warm_runs))
+    speeds, mus = SPEEDS_RPM, list(MUS)
+    ds, cold, warm = time_sweep(mesh, torque, repeats=2, bearings=b)
     n_points = ds["dte_ptp_m"].size
 
     model = s6.SixDOFModel(mesh, b)

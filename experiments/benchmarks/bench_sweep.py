@@ -23,14 +23,11 @@ import tempfile
 import time
 
 import numpy as np
+from paper_grid import MUS, SPEEDS_RPM, paper_model, time_sweep
 from scipy.integrate import solve_ivp
 
-import gearjax
 from gearjax.dynamics import DTEModel
 from gearjax.stiffness import evaluate
-from gearjax.stiffness.factory import build_stiffness
-from gearjax.study import paper_mean_stiffness
-from gearjax.sweep import sweep
 
 CYCLES = 60
 RTOL = 1e-7  # a typical user setting; the achieved accuracy is printed
@@ -79,23 +76,10 @@ def main(argv=None):
     parser.add_argument("--no-main-job", action="store_true")
     args = parser.parse_args(argv)
 
-    pf = gearjax.load_preset("nasa-art")
+    pf, model, t_model = paper_model()
     torque = pf.input_torque
-    t = time.perf_counter()
-    model = DTEModel(build_stiffness(pf, "ltca", mean=paper_mean_stiffness()))
-    t_model = time.perf_counter() - t
-    speeds = np.arange(1000.0, 15000.0 + 5, 10.0)
-    mus = [0.0, 0.1]
-
-    t = time.perf_counter()
-    ds = sweep(model, speeds, mus, [0.05], [torque], progress=False)
-    cold = time.perf_counter() - t
-    warm_runs = []
-    for _ in range(3):
-        t = time.perf_counter()
-        ds = sweep(model, speeds, mus, [0.05], [torque], progress=False)
-        warm_runs.append(time.perf_counter() - t)
-    warm = float(np.median(warm_runs))
+    speeds, mus = SPEEDS_RPM, list(MUS)
+    ds, cold, warm = time_sweep(model, torque)
     rss_gb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024**2
     n_points = ds["dte_ptp_m"].size
 
