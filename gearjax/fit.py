@@ -297,8 +297,12 @@ def _noise_mad(residual, n_par):
     return float(1.4826 * np.median(np.abs(residual - np.median(residual))))
 
 
-def _run_optax(problem, y0, loss, optimizer, max_steps):
-    """:func:`_optax_minimise`, and whether it converged (``(y, steps, converged, why)``)."""
+def _solve(problem, y0, loss, optimizer, solver, max_steps):
+    """One pass of the chosen optimiser from ``y0``: ``(y, steps, converged, why)``."""
+    if optimizer == "lm":
+        sol = _least_squares(problem, solver, y0, max_steps)
+        return (sol.value, int(sol.stats["num_steps"]),
+                bool(sol.result == optx.RESULTS.successful), str(sol.result))
     y, steps, g = _optax_minimise(problem, y0, loss, optimizer, max_steps, 1e-9)
     steps, g = int(steps), float(g)
     ok = bool(g <= (1e-9 if optimizer == "lbfgs" else 1e-5))
@@ -394,13 +398,7 @@ def fit(
     y0 = (theta0, jnp.asarray(phases0), jnp.asarray(offsets0))
     solver = optx.LevenbergMarquardt(rtol=rtol, atol=atol)
     noise_of = _noise_rms if loss == "l2" else _noise_mad
-    if optimizer == "lm":
-        sol = _least_squares(problem, solver, y0, max_steps)
-        y, iterations = sol.value, int(sol.stats["num_steps"])
-        converged = bool(sol.result == optx.RESULTS.successful)
-        stop = str(sol.result)
-    else:
-        y, iterations, converged, stop = _run_optax(problem, y0, "l2", optimizer, max_steps)
+    y, iterations, converged, stop = _solve(problem, y0, "l2", optimizer, solver, max_steps)
     if len(checked) > 1 or loss == "huber":
         # traces may differ in noise: weight each by its own residual level, and refit (the
         # Huber loss needs the residuals in noise levels)
@@ -412,14 +410,8 @@ def fit(
         noise = np.maximum(noise, 1e-12 * float(problem.scale_d))
         problem = eqx.tree_at(lambda q: q.weights, problem,
                               jnp.asarray(float(problem.scale_d) / noise))
-        if optimizer == "lm":
-            sol = _least_squares(problem, solver, y, max_steps)
-            y, converged = sol.value, bool(sol.result == optx.RESULTS.successful)
-            iterations += int(sol.stats["num_steps"])
-            stop = str(sol.result)
-        else:
-            y, more, converged, stop = _run_optax(problem, y, loss, optimizer, max_steps)
-            iterations += more
+        y, more, converged, stop = _solve(problem, y, loss, optimizer, solver, max_steps)
+        iterations += more
     theta, phases, offsets = y
     p_hat = problem.physical(theta)
     est = {n: float(p_hat[i]) for i, n in enumerate(PARAMETERS)}

@@ -72,15 +72,10 @@ def registry() -> pint.UnitRegistry:
     """The one pint registry of the package. Its parsed unit definitions are kept in the user
     cache folder (``GEARJAX_CACHE_DIR/units`` when that is set), which makes building it
     about three times faster; without a writable cache folder it is built from scratch."""
-    import os
+    from .cache_dirs import cache_dir
 
-    root = os.environ.get("GEARJAX_CACHE_DIR")
-    if not root:
-        from platformdirs import user_cache_dir
-
-        root = user_cache_dir("gearjax")
     try:
-        return pint.UnitRegistry(cache_folder=os.path.join(root, "units"))
+        return pint.UnitRegistry(cache_folder=cache_dir("units"))
     except Exception:  # an unwritable or damaged cache: the registry without it
         return pint.UnitRegistry()
 

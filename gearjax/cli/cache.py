@@ -14,9 +14,9 @@ def add_parser(sub) -> None:
 
 def cache_folder() -> str:
     """Where compiled XLA programs are kept: ``GEARJAX_CACHE_DIR``, else the user cache folder."""
-    from platformdirs import user_cache_dir
+    from ..cache_dirs import cache_dir
 
-    return os.environ.get("GEARJAX_CACHE_DIR") or os.path.join(user_cache_dir("gearjax"), "xla")
+    return cache_dir("xla")
 
 
 def enable_compilation_cache() -> None:

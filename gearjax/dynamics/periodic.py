@@ -253,22 +253,25 @@ def gauss_coefficients(model: DTEModel, op: Operating, coef: CycleCoefficients):
                                        model.friction_on_elastic_only) for i in (0, 1))
 
 
+def _steady(model: DTEModel, op: Operating, coef: CycleCoefficients, every_substep: bool):
+    """The steady state and the :func:`cycle_map` it was solved from."""
+    c1, c2 = gauss_coefficients(model, op, coef)
+    maps = cycle_map(substep_maps(coef.grid.h, c1, c2), every_substep)
+    damping_integral = -jnp.sum(0.5 * coef.grid.h * (c1[1] + c2[1]))  # int 2 zeta r a dtau
+    ends = tuple(m[:, -1] for m in maps) if every_substep else maps
+    return _steady_from_maps(ends, damping_integral), maps
+
+
 def steady_state(model: DTEModel, op: Operating, coef: CycleCoefficients) -> SteadyState:
     """Normalised periodic steady state for one (scalar) operating point; jittable."""
-    c1, c2 = gauss_coefficients(model, op, coef)
-    maps = cycle_map(substep_maps(coef.grid.h, c1, c2))
-    damping_integral = -jnp.sum(0.5 * coef.grid.h * (c1[1] + c2[1]))  # int 2 zeta r a dtau
-    return _steady_from_maps(maps, damping_integral)
+    return _steady(model, op, coef, every_substep=False)[0]
 
 
 def steady_state_and_edges(model: DTEModel, op: Operating, coef: CycleCoefficients):
     """:func:`steady_state` and the normalised state ``(xi, dxi/dtau)`` at every substep
     edge (two ``(M q + 1,)`` arrays from phase 0 to 1), from the same substep maps (what the
     mesh power loss integrates)."""
-    c1, c2 = gauss_coefficients(model, op, coef)
-    maps = cycle_map(substep_maps(coef.grid.h, c1, c2), every_substep=True)
-    damping_integral = -jnp.sum(0.5 * coef.grid.h * (c1[1] + c2[1]))  # int 2 zeta r a dtau
-    ss = _steady_from_maps(tuple(m[:, -1] for m in maps), damping_integral)
+    ss, maps = _steady(model, op, coef, every_substep=True)
     x0, v0 = ss.xi[0], ss.dxi[0]
     m11, m12, m13, m21, m22, m23 = (m.reshape(-1) for m in maps)
     xs = jnp.concatenate([x0[None], m11 * x0 + m12 * v0 + m13])

@@ -33,7 +33,7 @@ from jaxtyping import Array
 from .. import chebyshev
 from .contact import NonlinearModel, Params, region_coefficients, sides, switches
 from .grid import PhaseGrid, build_grid, min_substeps
-from .periodic import RH_MAX, _expm_taylor, _magnus_step, check_substeps
+from .periodic import RH_MAX, check_substeps, substep_maps
 
 _GAUSS = 0.5 - math.sqrt(3) / 6
 _DEGREE = 16
@@ -144,7 +144,7 @@ def cycle(model: NonlinearModel, coef: SwitchingCoefficients, p: Params, x0: Arr
     def flow(x, w, t1, t2, h, hb):
         c1 = region_coefficients(t1, h, hb, p, elastic)
         c2 = region_coefficients(t2, h, hb, p, elastic)
-        return _apply(_expm_taylor(_magnus_step(w, c1, c2)), x)
+        return _apply(substep_maps(w, c1, c2), x)
 
     def substep(carry, inp):
         x, acc = carry
@@ -220,7 +220,7 @@ def cycle(model: NonlinearModel, coef: SwitchingCoefficients, p: Params, x0: Arr
     def uniform(h, hb):  # the maps of every substep in one region, all at once
         c1 = region_coefficients(gauss_flat[:, 0], h, hb, p, elastic)
         c2 = region_coefficients(gauss_flat[:, 1], h, hb, p, elastic)
-        return jnp.stack(_expm_taylor(_magnus_step(widths, c1, c2)), -1)  # (m q, 6)
+        return jnp.stack(substep_maps(widths, c1, c2), -1)  # (m q, 6)
 
     ones, zeros = jnp.ones(n, x0.dtype), jnp.zeros(n, x0.dtype)
     maps = jnp.stack([uniform(ones, 0.0), uniform(zeros, 0.0), uniform(zeros, 1.0)], 1)
