@@ -6,12 +6,14 @@ Layout (``README.md`` gives the full key list)::
     [mesh]      diametral_pitch | module, pressure_angle, center_distance (optional),
                 backlash (optional: normal backlash along the line of action, for the
                 nonlinear mesh; default from the tooth thicknesses and centre distance)
-    [pinion]    teeth, outside_diameter, root_diameter, face_width, rim_diameter, inertia,
+    [pinion]    teeth, outside_diameter, face_width, rim_diameter, inertia, root_diameter
+                and/or cutter_addendum (default 1.25 m), cutter_tip_radius (default 0.38 m),
                 tooth_thickness | profile_shift (optional), mass and bearing_stiffness_loa,
                 bearing_stiffness_oloa, bearing_damping_ratio | bearing_damping_loa,
                 bearing_damping_oloa (optional: the six-DOF model, --dof 6)
     [gear]      same keys as [pinion]
-    [material]  youngs_modulus, poisson_ratio, density (optional, not used)
+    [material]  youngs_modulus, poisson_ratio, density (optional, not used),
+                tooth_elasticity (optional: auto, plane-strain, plane-stress)
     [operating] input_torque (optional default torque)
     [lubricant] viscosity, pressure_viscosity (optional), roughness | roughness_pinion and
                 roughness_gear (Ra), oil_type (optional: mineral, pao, polyglycol,
@@ -37,12 +39,13 @@ from .units import parse_quantity
 _GEAR_KEYS = {
     "teeth": None,
     "outside_diameter": "length",
-    "root_diameter": "length",
     "face_width": "length",
     "rim_diameter": "length",
     "inertia": "inertia",
 }
-_GEAR_OPTIONAL = {"tooth_thickness": "length", "profile_shift": "dimensionless", "mass": "mass",
+_GEAR_OPTIONAL = {"root_diameter": "length", "cutter_addendum": "length",
+                  "cutter_tip_radius": "length", "tooth_thickness": "length",
+                  "profile_shift": "dimensionless", "mass": "mass",
                   "tip_relief": "length", "tip_relief_start_diameter": "length",
                   "tip_relief_shape": None}
 _BEARING_KEYS = {"bearing_stiffness_loa": "stiffness", "bearing_stiffness_oloa": "stiffness",
@@ -276,7 +279,9 @@ def parse_pair(data: dict, source: str = "", default_name: str = "gear pair") ->
         gears[label] = values
 
     material = _section(data, "material")
-    _no_unknown("material", material, {"youngs_modulus", "poisson_ratio", "density"})
+    _no_unknown("material", material, {"youngs_modulus", "poisson_ratio", "density",
+                                       "tooth_elasticity"})
+    elasticity = material.get("tooth_elasticity", "auto")
     youngs = _value("material.youngs_modulus",
                             _required("material", material, "youngs_modulus"), "pressure")
     poisson = _value("material.poisson_ratio",
@@ -298,6 +303,7 @@ def parse_pair(data: dict, source: str = "", default_name: str = "gear pair") ->
     pair = make_pair(
         pinion=gears["pinion"], gear=gears["gear"], module=module, pressure_angle=pressure_angle,
         center_distance=center_distance, youngs_modulus=youngs, poisson_ratio=poisson, name=name,
+        tooth_elasticity=elasticity,
     )
     for i, label in enumerate(("pinion", "gear")):
         r = relief[label]

@@ -25,6 +25,10 @@ from jaxtyping import Array, ArrayLike, Float
 from .errors import GearInputError, GeometryError
 
 MAX_PAIRS = 3
+CUTTER_ADDENDUM = 1.25
+"""Default cutter addendum, in modules (ISO 53 basic rack, profiles A to C)."""
+CUTTER_TIP_RADIUS = 0.38
+"""Default cutter tip radius, in modules (ISO 53 profile A)."""
 """Largest number of tooth pairs in contact at once (contact ratio below 3)."""
 
 
@@ -44,6 +48,9 @@ class Gear(eqx.Module):
         rim_diameter: inner rim (or bore) diameter, below the root circle (m).
         inertia: polar moment of inertia ``J`` (kg m^2).
         tooth_thickness: circular tooth thickness on the reference circle (m).
+        cutter_tip_radius: tip radius ``rho`` of the rack (hob) that cut the root fillet (m);
+            the cutter's addendum is the one that reaches the root circle
+            (:mod:`gearjax.tooth`).
     """
 
     teeth: int = eqx.field(static=True)
@@ -53,6 +60,7 @@ class Gear(eqx.Module):
     rim_diameter: Float[Array, ""]
     inertia: Float[Array, ""]
     tooth_thickness: Float[Array, ""]
+    cutter_tip_radius: Float[Array, ""]
 
 
 class GearPair(eqx.Module):
@@ -70,6 +78,9 @@ class GearPair(eqx.Module):
     youngs_modulus: Float[Array, ""]
     poisson_ratio: Float[Array, ""]
     name: str = eqx.field(static=True, default="gear pair")
+    tooth_elasticity: str = eqx.field(static=True, default="plane-strain")
+    """``plane-strain`` or ``plane-stress``: the elastic state of the tooth integrals
+    (:func:`tooth_elasticity`)."""
 
     # --- radii and pitches -------------------------------------------------------------------
     @property
@@ -276,6 +287,7 @@ def make_pair(
     poisson_ratio: float,
     center_distance: float | None = None,
     name: str = "gear pair",
+    tooth_elasticity: str = "auto",
 ) -> GearPair:
     """Build and validate a :class:`GearPair` from SI numbers.
 
@@ -284,9 +296,14 @@ def make_pair(
             ``face_width``, ``rim_diameter``, ``inertia`` and optionally ``tooth_thickness``
             or ``profile_shift`` ``x``. Without either for both gears, the teeth are taken to
             mesh without backlash at the centre distance, the shift split equally (standard
-            teeth ``pi m / 2`` at the standard centre distance).
+            teeth ``pi m / 2`` at the standard centre distance). Optional cutter data
+            (:mod:`gearjax.tooth`): ``cutter_tip_radius`` (default 0.38 m) and
+            ``cutter_addendum``; ``root_diameter`` may then be left out (the cutter's
+            addendum, default 1.25 m, cuts it), and when both are given they must agree.
         module: ``m`` (m). pressure_angle: reference pressure angle ``phi`` (rad).
         center_distance: ``a`` (m); default the standard ``m (z_1 + z_2) / 2``.
+        tooth_elasticity: ``plane-strain``, ``plane-stress`` or ``auto`` (by the face width,
+            :func:`tooth_elasticity`).
 
     Raises:
         GearInputError / GeometryError naming the parameter at fault.
@@ -320,7 +337,7 @@ def make_pair(
         if not 5 <= teeth <= 10_000:
             raise GearInputError(f"{label}.teeth", teeth, "must be from 5 to 10000")
         values = {}
-        for key in ("outside_diameter", "root_diameter", "face_width", "rim_diameter", "inertia"):
+        for key in ("outside_diameter", "face_width", "rim_diameter", "inertia"):
             values[key] = _positive(f"{label}.{key}", data[key])
         if "tooth_thickness" in data and "profile_shift" in data:
             raise GearInputError(
@@ -335,6 +352,8 @@ def make_pair(
             if thickness <= 0:
                 raise GearInputError(f"{label}.profile_shift", shift,
                                      "gives a tooth of no thickness")
+        values["root_diameter"], values["cutter_tip_radius"] = _cutter(
+            label, data, int(teeth), module, pressure_angle, thickness)
         gears.append(Gear(teeth=int(teeth), tooth_thickness=jnp.asarray(thickness),
                           **{k: jnp.asarray(v) for k, v in values.items()}))
     if center_distance is None:
@@ -349,8 +368,72 @@ def make_pair(
         center_distance=jnp.asarray(float(center_distance)),
         youngs_modulus=jnp.asarray(float(youngs_modulus)),
         poisson_ratio=jnp.asarray(float(poisson_ratio)), name=name,
+        tooth_elasticity=_elasticity(tooth_elasticity, gears, module),
     )
     return pair.check()
+
+
+ELASTICITY = ("auto", "plane-strain", "plane-stress")
+PLANE_STRAIN_FACE_MODULES = 5.0
+"""Face widths of at least this many modules count as wide (plane strain) under ``auto``."""
+
+
+def tooth_elasticity(face_width: float, module: float) -> str:
+    """The elastic state ``auto`` picks: ``plane-strain`` for a face of at least
+    ``PLANE_STRAIN_FACE_MODULES`` modules (a wide tooth, whose sections cannot expand across
+    the face), else ``plane-stress``. Plane strain replaces ``E`` by ``E / (1 - nu^2)`` in the
+    bending, axial and fillet-foundation terms (docs/physics.md section 2)."""
+    return "plane-strain" if face_width >= PLANE_STRAIN_FACE_MODULES * module else "plane-stress"
+
+
+def _elasticity(choice: str, gears, module: float) -> str:
+    if choice not in ELASTICITY:
+        raise GearInputError("material.tooth_elasticity", choice,
+                             f"must be one of {', '.join(ELASTICITY)}")
+    if choice != "auto":
+        return choice
+    width = min(float(g.face_width) for g in gears)
+    return tooth_elasticity(width, module)
+
+
+def max_cutter_tip_radius(module: float, pressure_angle: float, cutter_addendum: float) -> float:
+    """Largest cutter tip radius for which the two tip rounds of one rack tooth do not overlap
+    (a full-round tip): ``(pi m / 4 - h tan(alpha)) cos(alpha) / (1 - sin(alpha))`` (m)."""
+    a = pressure_angle
+    return (math.pi * module / 4 - cutter_addendum * math.tan(a)) * math.cos(a) / (1 - math.sin(a))
+
+
+def _cutter(label: str, data: dict, teeth: int, module: float, pressure_angle: float,
+            thickness: float) -> tuple[float, float]:
+    """Root diameter and cutter tip radius from the gear's data (module docstring of
+    :mod:`gearjax.tooth`): the cutter's addendum reaches the root circle."""
+    r = module * teeth / 2
+    shift = (thickness - math.pi * module / 2) / (2 * math.tan(pressure_angle))
+    root = data.get("root_diameter")
+    addendum = data.get("cutter_addendum")
+    if root is not None:
+        root = _positive(f"{label}.root_diameter", root)
+    if addendum is not None:
+        addendum = _positive(f"{label}.cutter_addendum", addendum)
+        implied = 2 * (r + shift - addendum)
+        if root is None:
+            root = implied
+        elif abs(root - implied) > 0.01 * module:
+            raise GearInputError(
+                f"{label}.cutter_addendum", addendum,
+                f"cuts a root diameter of {implied:.6g} m, not the given root_diameter "
+                f"{root:.6g} m; give one of them, or values that agree to 0.01 module")
+    elif root is None:
+        root = 2 * (r + shift - CUTTER_ADDENDUM * module)
+    if root <= 0:
+        raise GearInputError(f"{label}.cutter_addendum", addendum,
+                             f"cuts through the gear centre (root diameter {root:.6g} m)")
+    h = r + shift - root / 2
+    rho = data.get("cutter_tip_radius")
+    if rho is None:  # ISO 53 profile A, or the full round where 0.38 m does not fit
+        return root, min(CUTTER_TIP_RADIUS * module, max_cutter_tip_radius(module, pressure_angle,
+                                                                           h), h)
+    return root, _positive(f"{label}.cutter_tip_radius", rho)
 
 
 def _positive(key: str, value: float) -> float:
@@ -409,6 +492,28 @@ def _check_pair(p: GearPair) -> None:
                 "the tooth comes to a point below this tip circle (tip thickness "
                 f"{tip_thickness:.3g} m); reduce the outside diameter or the tooth thickness",
             )
+    from .tooth import tooth_shapes  # the generated tooth builds on this module
+
+    teeth = tooth_shapes(p)
+    for label, tooth in zip(("pinion", "gear"), teeth, strict=True):
+        h, rho = f(tooth.cutter_addendum), f(tooth.cutter_tip_radius)
+        if h <= 0:
+            raise GeometryError(
+                f"{label}.root_diameter", 2 * f(tooth.root_radius),
+                "lies outside the generating pitch circle plus the profile shift "
+                f"({2 * f(tooth.pitch_radius + tooth.shift):.6g} m): no rack can cut that root")
+        limit = max_cutter_tip_radius(f(p.module), f(p.pressure_angle), h)
+        if limit <= 0:
+            raise GeometryError(
+                f"{label}.root_diameter", 2 * f(tooth.root_radius),
+                "is too deep for a rack of this pressure angle: its teeth come to a point "
+                f"before a depth of {h:.6g} m below the datum line (the cutter addendum)")
+        if not 0 < rho <= min(limit, h) * (1 + 1e-12):
+            raise GearInputError(
+                f"{label}.cutter_tip_radius", rho,
+                f"must be at most {min(limit, h):.6g} m for a cutter addendum of {h:.6g} m (the "
+                "two tip rounds of one rack tooth would overlap, or the round would pass the "
+                "datum line)")
     a = f(p.center_distance)
     if a <= rb[0] + rb[1]:
         raise GeometryError("mesh.center_distance", a,
@@ -440,14 +545,19 @@ def _check_pair(p: GearPair) -> None:
             f"involute interference: contact would end {s_d - t1t2:.3g} m beyond the gear's base "
             "circle tangent point T2; reduce the pinion outside diameter",
         )
+    from .tooth import form_radius
+
     r1_low, _ = p.contact_radii(s_a)
     _, r2_low = p.contact_radii(s_d)
-    for label, r_low, r_root in (("pinion", f(r1_low), rf[0]), ("gear", f(r2_low), rf[1])):
-        if r_low < r_root:
+    for label, r_low, tooth in (("pinion", f(r1_low), teeth[0]), ("gear", f(r2_low), teeth[1])):
+        r_form = f(form_radius(tooth))
+        if r_low < r_form * (1 - 1e-9):
             raise GeometryError(
-                f"{label}.root_diameter", 2 * r_root,
-                f"contact reaches radius {r_low:.6g} m, below the root circle: the mating tip "
-                "would cut into the fillet",
+                f"{label}.root_diameter", f(2 * tooth.root_radius),
+                f"contact reaches radius {r_low:.6g} m, below the form circle {r_form:.6g} m "
+                "where the cut fillet meets the involute: the mating tip would dig into the "
+                "fillet; reduce the mating outside diameter, or the cutter addendum or tip "
+                "radius (cutter_addendum, cutter_tip_radius)",
             )
     eps = f(p.contact_ratio)
     if eps < 1:

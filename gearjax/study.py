@@ -33,6 +33,7 @@ class StudySettings:
     damping_ratio: tuple[float, ...] = (0.05,)
     torque: tuple[float, ...] = ()
     stiffness: str = "ltca"
+    stiffness_form: str = "secant"  # the LTCA's: secant (the paper's) or tangent
     table: str | None = None
     mean_stiffness: float | None = None
     friction_on_elastic_only: bool = False
@@ -51,7 +52,7 @@ def model_for(pair_file: PairFile, s: StudySettings):
     """``torque -> DTEModel`` (LTCA depends on the load) or one model for all torques."""
     def build(torque: float) -> DTEModel:
         k = build_stiffness(pair_file, s.stiffness, table=s.table, torque=torque,
-                            mean=s.mean_stiffness)
+                            mean=s.mean_stiffness, form=s.stiffness_form)
         return DTEModel(k, friction_on_elastic_only=s.friction_on_elastic_only,
                         friction=s.friction)
 

@@ -28,7 +28,8 @@ from .dynamics.periodic import coefficients_jit, make_grid, steady_state_and_edg
 from .dynamics.post import order_amplitudes
 from .errors import GearInputError
 from .geometry import geometry_summary
-from .stiffness.factory import class_name, model_name
+from .stiffness.energy import tooth_model_warnings
+from .stiffness.factory import class_name, model_name, unwrap
 
 
 @eqx.filter_jit
@@ -290,6 +291,7 @@ def _dataset(model, out, torques, zetas, mus, speeds, m, orders, substeps, n_dev
         "gearjax_version": __version__,
         "stiffness_model": model_name(model.stiffness),
         "stiffness_class": class_name(model.stiffness),
+        "stiffness_form": getattr(unwrap(model.stiffness), "form", "secant"),
         "stiffness_load_torque_n_m": (torques if model_name(model.stiffness).startswith("ltca")
                                       else np.asarray([], dtype=float)),
         "mean_stiffness_n_per_m": float(model.mean_stiffness),
@@ -304,6 +306,8 @@ def _dataset(model, out, torques, zetas, mus, speeds, m, orders, substeps, n_dev
         "devices": n_devices,
         "youngs_modulus_pa": float(pair.youngs_modulus),
         "poisson_ratio": float(pair.poisson_ratio),
+        "tooth_elasticity": pair.tooth_elasticity,
+        "tooth_model_warnings": " | ".join(tooth_model_warnings(pair)) or "none",
         "pinion_inertia_kg_m2": float(pair.pinion.inertia),
         "gear_inertia_kg_m2": float(pair.gear.inertia),
     })

@@ -7,7 +7,6 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from scipy.integrate import quad
 
 import gearjax
 from gearjax.errors import GearInputError
@@ -24,7 +23,6 @@ from gearjax.stiffness import (
     mean_stiffness,
     scale_to_mean,
 )
-from gearjax.stiffness.energy import beam_compliances, fillet_compliance, tooth_shapes
 from gearjax.stiffness.ltca import TipRelief, corner_gap, solve_contact
 
 LBF_PER_IN = 4.4482216152605 / 0.0254
@@ -45,102 +43,10 @@ def ltca(pf):
     return LoadedContact(pf.pair, PotentialEnergy(pf.pair), pf.input_torque)
 
 
-def _tian_integrals(rb, a2, rf, b, e, nu, a_c):
-    """Bending, shear, axial compliances by scipy quad in the involute angle (Tian 2004 form).
-
-    Written from docs/physics.md's h(alpha), y(alpha) independently of gearjax's quadrature; the
-    straight part below the base circle is integrated in y.
-    """
-    g = e / (2 * (1 + nu))
-    h = lambda a: rb * (math.sin(a) + (a2 - a) * math.cos(a))  # noqa: E731
-    y = lambda a: rb * (math.cos(a) - (a2 - a) * math.sin(a))  # noqa: E731
-    xc, yc = h(a_c), y(a_c)
-    arm = lambda yy: xc * math.sin(a_c) + (yc - yy) * math.cos(a_c)  # noqa: E731
-    dy = lambda a: rb * (a2 - a) * math.cos(a)  # noqa: E731
-    a_low = a2 - math.sqrt(max(rf / rb, 1.0) ** 2 - 1)
-    kb = quad(lambda a: arm(y(a)) ** 2 / (e * (2 * h(a)) ** 3 * b / 12) * dy(a), a_c, a_low,
-              epsabs=0, epsrel=1e-12)[0]
-    ks = quad(lambda a: 1.2 * math.cos(a_c) ** 2 / (g * 2 * h(a) * b) * dy(a), a_c, a_low,
-              epsabs=0, epsrel=1e-12)[0]
-    ka = quad(lambda a: math.sin(a_c) ** 2 / (e * 2 * h(a) * b) * dy(a), a_c, a_low,
-              epsabs=0, epsrel=1e-12)[0]
-    if rf < rb:  # constant section between the root circle and the base circle
-        hb = rb * math.sin(a2)
-        y0, y1 = math.sqrt(rf**2 - hb**2), rb * math.cos(a2)
-        kb += quad(lambda yy: arm(yy) ** 2 / (e * (2 * hb) ** 3 * b / 12), y0, y1)[0]
-        ks += 1.2 * math.cos(a_c) ** 2 / (g * 2 * hb * b) * (y1 - y0)
-        ka += math.sin(a_c) ** 2 / (e * 2 * hb * b) * (y1 - y0)
-    return kb, ks, ka
-
-
-@pytest.mark.parametrize("which", [0, 1])  # pinion: root below base circle; gear: above
-@pytest.mark.parametrize("where", [0.02, 0.5, 0.98])
-def test_beam_terms_against_independent_integration(pair, which, where):
-    tooth = tooth_shapes(pair)[which]
-    rb, a2 = float(tooth.base_radius), float(tooth.half_angle_base)
-    rf = float(tooth.root_radius)
-    assert (rf < rb) == (which == 0)  # NASA-ART: z = 31 has its root circle above the base
-    s = float(pair.s_A) + where * (float(pair.s_D) - float(pair.s_A))
-    lam = s if which == 0 else float(pair.line_of_action_length) - s
-    got = beam_compliances(tooth, jnp.asarray(lam), pair.youngs_modulus, pair.poisson_ratio)
-    want = _tian_integrals(rb, a2, rf, float(tooth.face_width), float(pair.youngs_modulus),
-                           float(pair.poisson_ratio), a2 - lam / rb)
-    for g, w in zip(got, want, strict=True):
-        assert float(g) == pytest.approx(w, rel=1e-8)
-
-
-def test_uniform_cantilever_closed_form():
-    """A rectangular tooth (alpha_2 -> large base radius limit is awkward), so check the beam
-    integrand on a flat cantilever instead: tip load perpendicular to the axis."""
-    from gearjax.stiffness.energy import ToothShape
-
-    # base circle tiny compared to the tooth: the part below the base circle dominates and is
-    # a constant section of half thickness h_b = r_b sin(alpha_2); load at the base circle.
-    rb, a2 = 0.01, 0.3
-    tooth = ToothShape(base_radius=jnp.asarray(rb), root_radius=jnp.asarray(0.004),
-                       rim_radius=jnp.asarray(0.001), half_angle_base=jnp.asarray(a2),
-                       face_width=jnp.asarray(0.02))
-    e, nu, b = 2e11, 0.3, 0.02
-    bend, shear, axial = beam_compliances(tooth, jnp.asarray(0.0), e, nu)  # contact at a2
-    hb = rb * math.sin(a2)
-    length = rb * math.cos(a2) - math.sqrt(0.004**2 - hb**2)
-    inertia = (2 * hb) ** 3 * b / 12
-    # load at alpha_c = a2: arm = x_c sin(a2) + (y_c - y) cos(a2), x_c = h_b, y_c = top
-    m0 = hb * math.sin(a2)
-    want_b = (math.cos(a2) ** 2 * length**3 / 3 + 2 * m0 * math.cos(a2) * length**2 / 2
-              + m0**2 * length) / (e * inertia)
-    assert float(bend) == pytest.approx(want_b, rel=1e-10)
-    g = e / (2 * (1 + nu))
-    assert float(shear) == pytest.approx(1.2 * math.cos(a2) ** 2 * length / (g * 2 * hb * b),
-                                         rel=1e-10)
-    assert float(axial) == pytest.approx(math.sin(a2) ** 2 * length / (e * 2 * hb * b), rel=1e-10)
-
-
-def test_hertz_and_fillet_closed_forms(pair):
+def test_hertz_closed_form(pair):
     terms = compliance_terms(pair, pair.s_P)
     e, nu, b = float(pair.youngs_modulus), 0.3, 1.25 * 0.0254
     assert float(terms["hertz"]) == pytest.approx(4 * (1 - nu**2) / (math.pi * e * b), rel=1e-12)
-    # Sainsot et al. (2004): evaluate the published polynomial by hand for the pinion at P
-    tooth = tooth_shapes(pair)[0]
-    rb, a2, rf = float(tooth.base_radius), float(tooth.half_angle_base), float(tooth.root_radius)
-    a_c = a2 - float(pair.s_P) / rb
-    xc = rb * (math.sin(a_c) + (a2 - a_c) * math.cos(a_c))
-    yc = rb * (math.cos(a_c) - (a2 - a_c) * math.sin(a_c))
-    theta = math.asin(rb * math.sin(a2) / rf)
-    uf = yc + xc * math.tan(a_c) - rf * math.cos(theta)
-    sf = 2 * rf * theta
-    hf = rf / (2.25 * 0.0254 / 2)
-    coef = {"L": (-5.574e-5, -1.9986e-3, -2.3015e-4, 4.7702e-3, 0.0271, 6.8045),
-            "M": (60.111e-5, 28.100e-3, -83.431e-4, -9.9256e-3, 0.1624, 0.9086),
-            "P": (-50.952e-5, 185.50e-3, 0.0538e-4, 53.300e-3, 0.2895, 0.9236),
-            "Q": (-6.2042e-5, 9.0889e-3, -4.0964e-4, 7.8297e-3, -0.1472, 0.6904)}
-    x = {k: A / theta**2 + B * hf**2 + C * hf / theta + D / theta + E * hf + F
-         for k, (A, B, C, D, E, F) in coef.items()}
-    want = math.cos(a_c) ** 2 / (e * b) * (x["L"] * (uf / sf) ** 2 + x["M"] * uf / sf
-                                           + x["P"] * (1 + x["Q"] * math.tan(a_c) ** 2))
-    got = fillet_compliance(tooth, pair.s_P, pair.youngs_modulus)
-    assert float(got) == pytest.approx(want, rel=1e-12)
-    assert float(terms["pinion_fillet"]) == pytest.approx(want, rel=1e-12)
 
 
 def test_analytical_mean_between_references(pair):

@@ -47,12 +47,37 @@ def add_pair_options(p: argparse.ArgumentParser, required: bool = True) -> None:
     group.add_argument("--preset", metavar="NAME", help="built-in gear pair, e.g. nasa-art"
                        + ("" if required else " (default nasa-art)"))
     group.add_argument("--pair", metavar="FILE.toml", help="gear definition file")
+    p.add_argument("--tooth-elasticity", choices=("auto", "plane-strain", "plane-stress"),
+                   help="elastic state of the tooth stiffness integrals (default: the gear "
+                   "file's material.tooth_elasticity, else auto: plane strain for a face of at "
+                   "least 5 modules)")
 
 
 def load(args):
-    from ..gearfile import load_pair, load_preset
+    """The gear file of ``--preset``/``--pair``, with ``--tooth-elasticity`` applied."""
+    import dataclasses
 
-    return load_preset(args.preset) if args.preset else load_pair(args.pair)
+    from ..gearfile import load_pair, load_preset
+    from ..geometry import tooth_elasticity
+
+    pair_file = load_preset(args.preset) if args.preset else load_pair(args.pair)
+    choice = getattr(args, "tooth_elasticity", None)
+    if choice is not None:
+        pair = pair_file.pair
+        if choice == "auto":
+            width = min(float(pair.pinion.face_width), float(pair.gear.face_width))
+            choice = tooth_elasticity(width, float(pair.module))
+        pair_file = dataclasses.replace(pair_file, pair=dataclasses.replace(
+            pair, tooth_elasticity=choice))
+    return pair_file
+
+
+def warn_tooth_model(pair) -> None:
+    """The tooth model's validity warnings on stderr (after a command's results)."""
+    from ..stiffness.energy import tooth_model_warnings
+
+    for line in tooth_model_warnings(pair):
+        warn(line)
 
 
 def quantity(option: str, text, dimension: str):
@@ -119,6 +144,9 @@ def add_stiffness_options(p, default_model: str, flag: str) -> None:
                    help=f"stiffness model (default {default_model})")
     p.add_argument("--table", metavar="FILE.csv",
                    help="stiffness table (model table or ltca; default none)")
+    p.add_argument("--stiffness-form", choices=("secant", "tangent"), default="secant",
+                   help="LTCA stiffness handed to the dynamics: secant N_j/delta (the paper's, "
+                   "default) or tangent dN_j/d delta with the unloaded gaps as errors")
     p.add_argument("--mean-stiffness", metavar="Q",
                    help="scale the stiffness to this mean, e.g. '4.56e6 lbf/in' (SI if bare; "
                    "default: no scaling)")
@@ -224,7 +252,8 @@ def build_stiffness(args, pair_file, torque_value):
     if mean is not None and not 1e3 <= mean <= 1e13:
         raise GearInputError("--mean-stiffness", args.mean_stiffness, "must lie in the physical "
                              "range 1e3 ... 1e13 N/m (steel spur gears: 1e8 ... 1e10)")
-    return build(pair_file, args.model, table=args.table, torque=torque_value, mean=mean)
+    return build(pair_file, args.model, table=args.table, torque=torque_value, mean=mean,
+                 form=args.stiffness_form)
 
 
 def add_output_options(p, out_required: bool = False, json_help: str = "") -> None:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 
-from .common import add_pair_options, load, mm
+from .common import add_pair_options, load, mm, warn_tooth_model
 
 
 def add_parser(sub) -> None:
@@ -16,12 +16,15 @@ def add_parser(sub) -> None:
 
 def run(args) -> None:
     from ..geometry import geometry_summary
+    from ..stiffness.energy import tooth_fit_report
 
-    summary = geometry_summary(load(args).pair)
+    pair = load(args).pair
+    summary = geometry_summary(pair) | tooth_fit_report(pair)
     if abs(summary["backlash_m"]) < 1e-12:
         summary["backlash_m"] = 0.0
     if args.json:
         print(json.dumps(summary, indent=2))
+        warn_tooth_model(pair)
         return
     rows = [
         ("teeth (pinion / gear)", f"{summary['pinion_teeth']} / {summary['gear_teeth']}"),
@@ -43,8 +46,19 @@ def run(args) -> None:
         ("backlash (operating pitch circle)", mm(summary["backlash_m"])),
         ("effective mass m_e", f"{summary['effective_mass_kg']:.5g} kg"),
         ("beta at pitch point (= tan phi_w)", f"{summary['beta_at_pitch_point']:.6f}"),
+        ("cutter addendum / tip radius (pinion)",
+         f"{mm(summary['pinion_cutter_addendum_m'])} / "
+         f"{mm(summary['pinion_cutter_tip_radius_m'])}"),
+        ("cutter addendum / tip radius (gear)",
+         f"{mm(summary['gear_cutter_addendum_m'])} / {mm(summary['gear_cutter_tip_radius_m'])}"),
+        ("form diameters (pinion / gear)",
+         f"{mm(summary['pinion_form_diameter_m'])} / {mm(summary['gear_form_diameter_m'])}"),
+        ("root thicknesses S_f (pinion / gear)",
+         f"{mm(summary['pinion_root_thickness_m'])} / {mm(summary['gear_root_thickness_m'])}"),
+        ("tooth elasticity", summary["tooth_elasticity"]),
     ]
     width = max(len(r[0]) for r in rows)
     print(summary["name"])
     for label, value in rows:
         print(f"  {label:<{width}}  {value}")
+    warn_tooth_model(pair)

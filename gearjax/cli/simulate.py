@@ -135,6 +135,7 @@ def run(args) -> None:
         "method": "periodic" if args.method == "shooting" else args.method,
         "dof": int(args.dof),
         "stiffness": args.model,
+        "tooth_elasticity": model.pair.tooth_elasticity,
         "friction_on_elastic_only": args.friction_on_elastic_only,
         "speed_rpm": float(args.speed_rpm),
         "torque_n_m": float(torque_value),

@@ -17,6 +17,7 @@ from .common import (
     print_summary,
     save_figure,
     slot_labels,
+    warn_tooth_model,
     write_csv,
 )
 
@@ -73,6 +74,7 @@ def run(args) -> None:
         "iso6336_c_gamma_n_per_m": iso["c_gamma_alpha_n_per_m"],
         "iso6336_c_single_n_per_m": iso["c_single_n_per_m"],
         "jump_phases": [float(p) for p in model.jump_phases()],
+        "tooth_elasticity": pair_file.pair.tooth_elasticity,
         "slots": labels,
     }
     if args.out:
@@ -84,3 +86,5 @@ def run(args) -> None:
         ax.set_title(f"{pair_file.pair.name}: {args.model} mesh stiffness")
         save_figure(ax, args.plot)
     print_summary(summary, args.json)
+    if args.model != "table":
+        warn_tooth_model(pair_file.pair)

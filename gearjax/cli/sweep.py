@@ -132,7 +132,8 @@ def run(args) -> None:
     default_study = args.torque is None
     settings = StudySettings(
         speed_rpm=speeds, mu=mus, damping_ratio=zetas, torque=torques,
-        stiffness=args.model, table=args.table, mean_stiffness=mean,
+        stiffness=args.model, stiffness_form=args.stiffness_form, table=args.table,
+        mean_stiffness=mean,
         friction_on_elastic_only=args.friction_on_elastic_only,
         torque_study=tuple(torques[0] * np.linspace(0.25, 1.5, 11)) if default_study else (),
         samples_per_cycle=n, contact=args.contact, direction=args.direction,

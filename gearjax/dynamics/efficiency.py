@@ -94,7 +94,7 @@ def mean_power_loss(model: DTEModel, op: Operating, coef: CycleCoefficients,
         if not model.friction.is_constant:  # |mu_j sigma_j| of the law weights each pair
             arm = arm * jnp.abs(model.friction.signed(model.pair, loss.s[i], k, op.speed,
                                                       op.torque))
-        if model.profile_error is None:
+        if not model.has_errors:
             # e_j = 0 and k_j >= 0: sum_j |N_j| arm_j = |delta + c delta'| sum_j k_j arm_j
             moment = jnp.abs(delta + damping * rate) * jnp.sum(k * arm, -1)
         else:

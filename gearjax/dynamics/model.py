@@ -124,7 +124,15 @@ class DTEModel(eqx.Module):
         else:
             e, de = jax.jvp(self.profile_error, (u,), (jnp.ones_like(u),))
             terms["e"], terms["de"] = e, de
+        if self.stiffness.has_separation:  # the tangent LTCA: its gaps act as errors
+            g, dg = jax.jvp(self.stiffness.pair_separation, (tau,), (jnp.ones_like(tau),))
+            terms["e"], terms["de"] = terms["e"] + g, terms["de"] + dg
         return terms
+
+    @property
+    def has_errors(self) -> bool:
+        """Whether any ``e_j`` is non-zero: a profile error or the tangent LTCA's gaps."""
+        return self.profile_error is not None or self.stiffness.has_separation
 
     def jump_phases(self) -> tuple[float, ...]:
         """Phases in [0, 1) with a jump or kink: stiffness entry/exit and the pitch point."""

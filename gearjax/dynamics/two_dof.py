@@ -48,7 +48,7 @@ def march_two_dof(model: DTEModel, op: Operating, cycles: int = 60,
     import diffrax
 
     check_operating(op)
-    if model.friction_on_elastic_only or model.profile_error is not None:
+    if model.friction_on_elastic_only or model.has_errors:
         raise ValueError("the two-DOF check covers friction on the whole load, no profile error")
     require_coulomb(model, "the two-DOF check")
     pair = model.pair

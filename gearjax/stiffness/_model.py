@@ -39,6 +39,17 @@ class StiffnessModel(eqx.Module):
         tau = jnp.asarray(tau)
         return jnp.mod(tau, 1.0)[..., None] + jnp.asarray(self.slots, dtype=tau.dtype)
 
+    @property
+    def has_separation(self) -> bool:
+        """Whether the model acts beyond unloaded separations (:meth:`pair_separation`)."""
+        return False
+
+    def pair_separation(self, tau: ArrayLike) -> Float[Array, "... slots"]:
+        """Unloaded separation ``g_j`` (m) of each slot beyond which its stiffness acts, the
+        pair force being ``k_j (delta - g_j)``: zero for every model but the tangent form of
+        the loaded contact, whose separations enter the dynamics as the errors ``e_j``."""
+        return jnp.zeros(jnp.shape(tau) + (len(self.slots),))
+
     def evaluation_model(self) -> StiffnessModel:
         """The model as :func:`evaluate_chunked` compiles it: leaves that only describe it
         (not its stiffness) replaced by fixed-shape ones, so every instance shares one
@@ -67,35 +78,44 @@ class Scaled(StiffnessModel):
     def pair_stiffness(self, tau):
         return self.factor * self.base.pair_stiffness(tau)
 
+    @property
+    def has_separation(self) -> bool:
+        return self.base.has_separation
+
+    def pair_separation(self, tau):
+        return self.base.pair_separation(tau)
+
     def jump_phases(self):
         return self.base.jump_phases()
 
 
 @eqx.filter_jit
-def evaluate(model: StiffnessModel, tau: ArrayLike) -> Array:
-    """``model.pair_stiffness(tau)``, compiled (eager evaluation of the heavier models is slow)."""
-    return model.pair_stiffness(tau)
+def evaluate(model: StiffnessModel, tau: ArrayLike, separation: bool = False) -> Array:
+    """``model.pair_stiffness(tau)`` (or ``pair_separation`` with ``separation``), compiled
+    (eager evaluation of the heavier models is slow)."""
+    return model.pair_separation(tau) if separation else model.pair_stiffness(tau)
 
 
 CHUNK = 256
 """Phases per compiled call of :func:`evaluate_chunked`."""
 
 
-def evaluate_chunked(model: StiffnessModel, tau) -> np.ndarray:
-    """``model.pair_stiffness(tau)`` for concrete phases of any shape, in compiled calls of a
-    fixed size (:data:`CHUNK` phases): an expensive model (the LTCA) compiles once, whatever
-    the number of phases asked for."""
-    return evaluate_prepared(model.evaluation_model(), tau)
+def evaluate_chunked(model: StiffnessModel, tau, separation: bool = False) -> np.ndarray:
+    """``model.pair_stiffness(tau)`` (or ``pair_separation``) for concrete phases of any
+    shape, in compiled calls of a fixed size (:data:`CHUNK` phases): an expensive model (the
+    LTCA) compiles once, whatever the number of phases asked for."""
+    return evaluate_prepared(model.evaluation_model(), tau, separation)
 
 
-def evaluate_prepared(model: StiffnessModel, tau) -> np.ndarray:
+def evaluate_prepared(model: StiffnessModel, tau, separation: bool = False) -> np.ndarray:
     """:func:`evaluate_chunked` for a model already given as its :meth:`evaluation_model`
     (for callers that evaluate it many times)."""
     tau = np.asarray(tau, dtype=float)
     flat = tau.ravel()
     pad = (-flat.size) % CHUNK
     flat = np.concatenate([flat, np.zeros(pad)]).reshape(-1, CHUNK)
-    out = np.concatenate([np.asarray(evaluate(model, jnp.asarray(c))) for c in flat])
+    out = np.concatenate([np.asarray(evaluate(model, jnp.asarray(c), separation))
+                          for c in flat])
     return out[:tau.size].reshape(*tau.shape, -1)
 
 

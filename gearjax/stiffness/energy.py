@@ -26,11 +26,23 @@ differentiable in the design data and in the contact position.
 from __future__ import annotations
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 import numpy as np
-from jaxtyping import Array, ArrayLike, Float
+from jaxtyping import Array, ArrayLike
 
-from ..geometry import GearPair, involute
+from ..geometry import GearPair
+from ..tooth import (
+    ToothShape,
+    fillet_point,
+    fillet_range,
+    fillet_slope,
+    form_radius,
+    form_roll,
+    root_angle,
+    root_chord,
+    tooth_shapes,
+)
 from ._model import StiffnessModel, contact_slots, path_mask
 
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(48)
@@ -44,27 +56,18 @@ _SAINSOT = np.array([
 ])
 
 
-class ToothShape(eqx.Module):
-    """What the beam integrals need of one gear's tooth (SI units)."""
-
-    base_radius: Float[Array, ""]
-    root_radius: Float[Array, ""]
-    rim_radius: Float[Array, ""]
-    half_angle_base: Float[Array, ""]  # alpha_2
-    face_width: Float[Array, ""]
+FIT_RANGE = {"h_f": (1.4, 7.0), "theta_f": (0.01, 0.12), "L": (6.82, 6.94), "M": (1.08, 3.29),
+             "P": (2.56, 13.47), "Q": (0.141, 0.62)}
+"""Where Sainsot et al. (2004) fitted their formula: ``h_f``, ``theta_f`` (rad) and the
+coefficients ``L*, M*, P*, Q*`` (ranges as quoted with the formula in the open ROSS code)."""
 
 
-def tooth_shapes(pair: GearPair) -> tuple[ToothShape, ToothShape]:
-    """The pinion's and the gear's :class:`ToothShape`."""
-    shapes = []
-    for i, g in enumerate((pair.pinion, pair.gear)):
-        r_ref = pair.reference_radii[i]
-        alpha2 = g.tooth_thickness / (2 * r_ref) + involute(pair.pressure_angle)
-        shapes.append(ToothShape(
-            base_radius=pair.base_radii[i], root_radius=g.root_diameter / 2,
-            rim_radius=g.rim_diameter / 2, half_angle_base=alpha2, face_width=g.face_width,
-        ))
-    return shapes[0], shapes[1]
+def effective_modulus(pair: GearPair) -> Array:
+    """``E`` (plane stress) or ``E / (1 - nu^2)`` (plane strain) for the bending, axial and
+    fillet-foundation terms, as ``pair.tooth_elasticity`` says."""
+    if pair.tooth_elasticity == "plane-strain":
+        return pair.youngs_modulus / (1 - pair.poisson_ratio**2)
+    return pair.youngs_modulus
 
 
 def involute_point(tooth: ToothShape, alpha: ArrayLike) -> tuple[Array, Array]:
@@ -75,26 +78,31 @@ def involute_point(tooth: ToothShape, alpha: ArrayLike) -> tuple[Array, Array]:
     return h, y
 
 
-def _root_alpha(tooth: ToothShape) -> Array:
-    """Involute parameter where the involute leaves the root circle (or the base circle)."""
-    ratio = jnp.maximum(tooth.root_radius / tooth.base_radius, 1.0)
-    return tooth.half_angle_base - jnp.sqrt(ratio**2 - 1.0)
+def form_alpha(tooth: ToothShape) -> Array:
+    """Involute parameter of the form point, where the involute meets the cut fillet."""
+    return tooth.half_angle_base - jnp.maximum(form_roll(tooth), 0.0) / tooth.base_radius
 
 
-def beam_compliances(tooth: ToothShape, roll_length: ArrayLike, youngs, poisson):
+def beam_compliances(tooth: ToothShape, roll_length: ArrayLike, youngs, poisson,
+                     *, elastic_modulus=None):
     """Bending, shear and axial compliances (m/N) of one tooth loaded at ``roll_length``.
+
+    The beam runs over the generated profile: the involute from the contact point down to the
+    form point, then the trochoidal fillet down to the root circle (:mod:`gearjax.tooth`).
 
     Args:
         tooth: the tooth.
         roll_length: distance along the line of action from this gear's base-circle tangent
             point to the contact point (m); the contact parameter is
             ``alpha_c = alpha_2 - roll_length / r_b``.
-        youngs, poisson: material.
+        youngs, poisson: material; ``elastic_modulus`` replaces ``youngs`` in the bending and
+            axial terms (``E / (1 - nu^2)`` for plane strain), ``G = E / (2 (1 + nu))`` stays.
 
     Returns:
         ``(1/k_b, 1/k_s, 1/k_a)``, each with the shape of ``roll_length``.
     """
     rb, a2, b = tooth.base_radius, tooth.half_angle_base, tooth.face_width
+    e_bend = youngs if elastic_modulus is None else elastic_modulus
     shear_modulus = youngs / (2 * (1 + poisson))
     a_c = a2 - jnp.asarray(roll_length) / rb
     x_c, y_c = involute_point(tooth, a_c)
@@ -105,54 +113,100 @@ def beam_compliances(tooth: ToothShape, roll_length: ArrayLike, youngs, poisson)
         area = 2 * h * b
         inertia = (2 * h) ** 3 * b / 12
         arm = x_c[..., None] * s_c[..., None] + (y_c[..., None] - y) * c_c[..., None]
-        bend = jnp.sum(arm**2 / (youngs * inertia) * dy, -1)
+        bend = jnp.sum(arm**2 / (e_bend * inertia) * dy, -1)
         shear = jnp.sum(1.2 * c_c[..., None] ** 2 / (shear_modulus * area) * dy, -1)
-        axial = jnp.sum(s_c[..., None] ** 2 / (youngs * area) * dy, -1)
+        axial = jnp.sum(s_c[..., None] ** 2 / (e_bend * area) * dy, -1)
         return bend, shear, axial
 
-    # involute part, alpha from alpha_c (contact) to alpha_low (root or base circle)
-    a_low = _root_alpha(tooth)
+    # involute part, alpha from alpha_c (contact) to the form point
+    a_low = form_alpha(tooth)
     half = 0.5 * (a_low - a_c)[..., None]
     alpha = half * _GL_X + 0.5 * (a_low + a_c)[..., None]
     h, y = involute_point(tooth, alpha)
     dy = half * _GL_W * rb * (a2 - alpha) * jnp.cos(alpha)  # |dy/dalpha| d alpha
     bend, shear, axial = integrals(y, h, dy)
 
-    # straight part below the base circle when the root circle is smaller than it
-    h_b = rb * jnp.sin(a2)
-    y_b = rb * jnp.cos(a2)
-    y_root = jnp.sqrt(jnp.maximum(tooth.root_radius**2 - h_b**2, 0.0))
-    length = jnp.maximum(y_b - y_root, 0.0)
-    ys = y_root + 0.5 * length * (_GL_X + 1)
-    dys = jnp.broadcast_to(0.5 * length * _GL_W, ys.shape)
-    b2, s2, ax2 = integrals(ys, jnp.full_like(ys, h_b), dys)
+    # the fillet, from the root circle to the form point, in the cutter's roll angle phi
+    phi_root, phi_form = fillet_range(tooth)
+    phi = 0.5 * (phi_form - phi_root) * (_GL_X + 1) + phi_root
+    h_f, y_f = fillet_point(tooth, phi)
+    dy_f = jnp.abs(fillet_slope(tooth, phi)[1]) * 0.5 * (phi_form - phi_root) * _GL_W
+    b2, s2, ax2 = integrals(y_f, h_f, dy_f)
     return bend + b2, shear + s2, axial + ax2
+
+
+def sainsot_coefficients(tooth: ToothShape) -> dict[str, Array]:
+    """``h_f``, ``theta_f`` and ``L*, M*, P*, Q*`` of Sainsot's formula for this tooth."""
+    theta_f = root_angle(tooth)
+    h_f = tooth.root_radius / tooth.rim_radius
+    A, B, C, D, E, F = (_SAINSOT[:, i] for i in range(6))
+    coef = A / theta_f**2 + B * h_f**2 + C * h_f / theta_f + D / theta_f + E * h_f + F
+    return {"h_f": h_f, "theta_f": theta_f, **dict(zip("LMPQ", coef, strict=True))}
 
 
 def fillet_compliance(tooth: ToothShape, roll_length: ArrayLike, youngs) -> Array:
     """Fillet-foundation compliance of Sainsot et al. (2004) (m/N).
 
     ``1/k_f = cos^2(a_c) / (E b) [L* (u_f/S_f)^2 + M* (u_f/S_f) + P* (1 + Q* tan^2(a_c))]``,
-    ``u_f`` the distance from the root chord to where the load line meets the centre line,
-    ``S_f = 2 r_f theta_f`` the root thickness, ``theta_f`` the half tooth angle at the root,
-    ``h_f = r_f / r_int``.
+    with Sainsot's conventions on the generated tooth: ``theta_f`` the half tooth angle where
+    the cut fillet meets the root circle (:func:`gearjax.tooth.root_angle`), ``S_f = 2 r_f
+    theta_f`` the root thickness on that circle, ``u_f`` the distance from the root chord to
+    where the load line meets the centre line, ``h_f = r_f / r_int``. ``youngs`` is ``E`` (plane
+    stress) or ``E / (1 - nu^2)`` (plane strain).
     """
-    rb, a2, b = tooth.base_radius, tooth.half_angle_base, tooth.face_width
+    rb, b = tooth.base_radius, tooth.face_width
     a_c = tooth.half_angle_base - jnp.asarray(roll_length) / rb
     x_c, y_c = involute_point(tooth, a_c)
-    below = tooth.root_radius < rb
-    h_low, y_low = involute_point(tooth, _root_alpha(tooth))
-    theta_f = jnp.where(below, jnp.arcsin(rb * jnp.sin(a2) / tooth.root_radius),
-                        jnp.arctan2(h_low, y_low))
-    r_f = tooth.root_radius
+    c = sainsot_coefficients(tooth)
+    r_f, theta_f = tooth.root_radius, c["theta_f"]
     u_f = y_c + x_c * jnp.tan(a_c) - r_f * jnp.cos(theta_f)
-    s_f = 2 * r_f * theta_f
-    h_f = r_f / tooth.rim_radius
-    A, B, C, D, E, F = (_SAINSOT[:, i] for i in range(6))
-    L, M, P, Q = (A / theta_f**2 + B * h_f**2 + C * h_f / theta_f + D / theta_f + E * h_f + F)
-    ratio = u_f / s_f
-    return jnp.cos(a_c) ** 2 / (youngs * b) * (L * ratio**2 + M * ratio
-                                                + P * (1 + Q * jnp.tan(a_c) ** 2))
+    ratio = u_f / root_chord(tooth)
+    return jnp.cos(a_c) ** 2 / (youngs * b) * (c["L"] * ratio**2 + c["M"] * ratio
+                                                + c["P"] * (1 + c["Q"] * jnp.tan(a_c) ** 2))
+
+
+def tooth_fit_report(pair: GearPair) -> dict[str, float | bool | str]:
+    """Concrete values of the tooth model for reports and ``--json``: per gear the cutter, the
+    form diameter, the root thickness, Sainsot's ``h_f``, ``theta_f`` and coefficients, and
+    whether each lies inside the fit's published range; the elasticity."""
+    out: dict[str, float | bool | str] = {"tooth_elasticity": pair.tooth_elasticity}
+    for label, values in zip(("pinion", "gear"), _tooth_values(pair), strict=True):
+        values = jax.tree_util.tree_map(float, values)
+        out[f"{label}_cutter_addendum_m"] = values.pop("cutter_addendum")
+        out[f"{label}_cutter_tip_radius_m"] = values.pop("cutter_tip_radius")
+        out[f"{label}_form_diameter_m"] = values.pop("form_diameter")
+        out[f"{label}_root_thickness_m"] = values.pop("root_thickness")
+        out[f"{label}_undercut"] = values.pop("form_roll") < 0
+        for key, value in values.items():
+            low, high = FIT_RANGE[key]
+            out[f"{label}_sainsot_{key}"] = value
+            out[f"{label}_sainsot_{key}_in_range"] = bool(low <= value <= high)
+    return out
+
+
+@jax.jit
+def _tooth_values(pair: GearPair):
+    """The numbers of :func:`tooth_fit_report`, in one compiled call."""
+    return [dict(cutter_addendum=t.cutter_addendum, cutter_tip_radius=t.cutter_tip_radius,
+                 form_diameter=2 * form_radius(t), root_thickness=root_chord(t),
+                 form_roll=form_roll(t), **sainsot_coefficients(t))
+            for t in tooth_shapes(pair)]
+
+
+def tooth_model_warnings(pair: GearPair) -> list[str]:
+    """One line per gear whose tooth model leaves its validity (empty when none)."""
+    report, lines = tooth_fit_report(pair), []
+    for label in ("pinion", "gear"):
+        if report[f"{label}_undercut"]:
+            lines.append(f"the {label} is undercut by its cutter: the stiffness integrates the "
+                         "involute to the base circle and the whole trochoid (no undercut shape)")
+        out = [f"{key} = {report[f'{label}_sainsot_{key}']:.4g} (fitted {low:g} ... {high:g})"
+               for key, (low, high) in FIT_RANGE.items()
+               if not report[f"{label}_sainsot_{key}_in_range"]]
+        if out:
+            lines.append(f"{label}: Sainsot's fillet-foundation formula is used outside the "
+                         f"range it was fitted on: {', '.join(out)}")
+    return lines
 
 
 def hertz_compliance(pair: GearPair) -> Array:
@@ -165,15 +219,15 @@ def compliance_terms(pair: GearPair, s: ArrayLike) -> dict[str, Array]:
     """Every compliance term (m/N) of the pair in contact at LOA position ``s`` (m)."""
     s = jnp.asarray(s)
     p, g = tooth_shapes(pair)
-    e, nu = pair.youngs_modulus, pair.poisson_ratio
+    e, nu, e_star = pair.youngs_modulus, pair.poisson_ratio, effective_modulus(pair)
     roll = (s, pair.line_of_action_length - s)
     terms = {"hertz": jnp.broadcast_to(hertz_compliance(pair), s.shape)}
     for label, tooth, lam in (("pinion", p, roll[0]), ("gear", g, roll[1])):
-        bend, shear, axial = beam_compliances(tooth, lam, e, nu)
+        bend, shear, axial = beam_compliances(tooth, lam, e, nu, elastic_modulus=e_star)
         terms[f"{label}_bending"] = bend
         terms[f"{label}_shear"] = shear
         terms[f"{label}_axial"] = axial
-        terms[f"{label}_fillet"] = fillet_compliance(tooth, lam, e)
+        terms[f"{label}_fillet"] = fillet_compliance(tooth, lam, e_star)
     return terms
 
 

@@ -68,6 +68,7 @@ def build_stiffness(
     torque: float | None = None,
     mean: float | None = None,
     tabulate: bool = True,
+    form: str = "secant",
 ) -> StiffnessModel:
     """Make a stiffness model.
 
@@ -83,6 +84,8 @@ def build_stiffness(
         tabulate: hand the ``ltca`` model over as its :class:`Tabulated` interpolant (one
             contact analysis at build time instead of one per call; agrees to about 1e-12,
             but is not differentiable with respect to the contact analysis's own inputs).
+        form: ``secant`` (the paper's ``N_j / delta``) or ``tangent`` (``k_j`` with the gaps
+            as errors ``e_j``) for ``ltca``.
     """
     pair = pair_file.pair
     if model not in MODELS:
@@ -93,6 +96,9 @@ def build_stiffness(
         raise GearInputError("--table", None, "is required by the table stiffness model")
     if table is not None and model not in ("table", "ltca"):
         raise GearInputError("--table", str(table), "is used only by --model table or ltca")
+    if form != "secant" and model != "ltca":
+        raise GearInputError("--stiffness-form", form, "applies to --model ltca only (the "
+                             "other models have no loaded state to take a tangent at)")
     if model == "ideal":
         k = mean if mean is not None else float(mean_stiffness(PotentialEnergy(pair)))
         return EqualSharing(pair, k)
@@ -102,7 +108,7 @@ def build_stiffness(
         if torque is None:
             raise GearInputError("--torque", None, "is required by the ltca model (no "
                                  "operating.input_torque in the gear file)")
-        base = LoadedContact(pair, base, torque, relief=pair_file.tip_relief())
+        base = LoadedContact(pair, base, torque, relief=pair_file.tip_relief(), form=form)
         if tabulate:
             base = Tabulated(base)
     return scale_to_mean(base, mean) if mean is not None else base

@@ -7,7 +7,12 @@ tabulated single-pair curve) behind gaps ``g_j``; the loaded static transmission
     sum_j k_j max(delta - g_j, 0) = W,        N_j = k_j max(delta - g_j, 0),
 
 and, as the paper defines them (its k_i = N_i / (r_bp theta_p)), ``k_j_eff = N_j / delta``
-(docs/physics.md section 2). ``g_j`` is
+(docs/physics.md section 2): the *secant* form, the default. Vibration about the loaded state
+sees the *tangent* stiffness ``dN_j / d delta = k_j`` of each loaded pair instead, with the
+force ``k_j (delta - g_j)``: ``form="tangent"`` hands the dynamics ``k_j`` and the gaps
+``g_j`` as the errors ``e_j`` (:meth:`LoadedContact.pair_separation`), so the mesh force at
+the static deflection is the same ``N_j`` and only its change with ``delta`` differs (the
+tangent total is higher wherever a pair carries load behind a gap). ``g_j`` is
 
 * inside the path of contact, the tip relief of either gear (linear or parabolic, amount and
   start radius per gear);
@@ -111,6 +116,10 @@ def solve_contact(k: Array, gaps: Array, load: ArrayLike) -> Array:
     return jnp.min(candidates, -1)
 
 
+FORMS = ("secant", "tangent")
+"""How the LTCA's stiffness is handed to the dynamics."""
+
+
 class LoadedContact(StiffnessModel):
     """LTCA stiffness ``k_j = N_j / eps_l`` at one torque, with relief and early contact.
 
@@ -128,8 +137,12 @@ class LoadedContact(StiffnessModel):
     relief: tuple[TipRelief, TipRelief]
     slots: tuple[int, ...] = eqx.field(static=True)
     kinks: Float[Array, " n"]  # concrete phases, a leaf so that other torques reuse compiles
+    form: str = eqx.field(static=True)
 
-    def __init__(self, pair, base, torque, relief=None):
+    def __init__(self, pair, base, torque, relief=None, form: str = "secant"):
+        if form not in FORMS:
+            raise GearInputError("--stiffness-form", form, f"must be one of {', '.join(FORMS)}")
+        self.form = form
         torque_f = float(torque)
         if not (math.isfinite(torque_f) and torque_f > 0):
             raise GearInputError("torque", torque_f, "must be a finite pinion torque above zero")
@@ -181,8 +194,24 @@ class LoadedContact(StiffnessModel):
         return self.solve(tau)[1]
 
     def pair_stiffness(self, tau):
+        """Secant ``N_j / delta``; tangent: ``dN_j / d delta = k_j`` of each loaded pair."""
         delta, loads = self.solve(tau)
+        if self.form == "tangent":
+            u = self.slot_roll(tau)
+            return jnp.where(loads > 0, self._curve(u), 0.0)
         return loads / delta[..., None]
+
+    @property
+    def has_separation(self) -> bool:
+        return self.form == "tangent"
+
+    def pair_separation(self, tau):
+        """Tangent form: the unloaded gap ``g_j`` of each loaded pair (zero for the secant
+        form, whose force ``N_j delta / delta`` already holds it)."""
+        if self.form != "tangent":
+            return super().pair_separation(tau)
+        _, loads = self.solve(tau)
+        return jnp.where(loads > 0, self.gaps(self.slot_roll(tau)), 0.0)
 
     def jump_phases(self):
         return tuple(float(k) for k in np.asarray(self.kinks))

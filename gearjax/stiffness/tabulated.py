@@ -48,6 +48,7 @@ class Tabulated(StiffnessModel):
     coeffs: Float[Array, "pieces slots k"]
     slots: tuple[int, ...] = eqx.field(static=True)
     jumps: Float[Array, " n"]  # concrete phases, a leaf so that other torques reuse compiles
+    separation_coeffs: Float[Array, "pieces slots k"] | None  # tangent LTCA: its g_j
 
     def __init__(self, source: StiffnessModel, degree: int = DEGREE):
         self.pair = source.pair
@@ -58,11 +59,26 @@ class Tabulated(StiffnessModel):
         values = evaluate_chunked(source, chebyshev.nodes(breaks, degree))  # (P, n, S)
         self.breaks = jnp.asarray(breaks)
         self.coeffs = chebyshev.coefficients(values, degree).swapaxes(1, 2)
+        self.separation_coeffs = None
+        if source.has_separation:
+            gaps = evaluate_chunked(source, chebyshev.nodes(breaks, degree), separation=True)
+            self.separation_coeffs = chebyshev.coefficients(gaps, degree).swapaxes(1, 2)
 
     def pair_stiffness(self, tau):
         tau = jnp.mod(jnp.asarray(tau, dtype=float), 1.0)
         piece, x = chebyshev.locate(self.breaks, tau)
         return chebyshev.clenshaw(self.coeffs[piece], x[..., None])
+
+    @property
+    def has_separation(self) -> bool:
+        return self.separation_coeffs is not None
+
+    def pair_separation(self, tau):
+        if self.separation_coeffs is None:
+            return super().pair_separation(tau)
+        tau = jnp.mod(jnp.asarray(tau, dtype=float), 1.0)
+        piece, x = chebyshev.locate(self.breaks, tau)
+        return chebyshev.clenshaw(self.separation_coeffs[piece], x[..., None])
 
     def jump_phases(self):
         return tuple(float(j) for j in np.asarray(self.jumps))
