@@ -10,7 +10,9 @@ Layout (``README.md`` gives the full key list)::
                 and/or cutter_addendum (default 1.25 m), cutter_tip_radius (default 0.38 m),
                 tooth_thickness | profile_shift (optional), mass and bearing_stiffness_loa,
                 bearing_stiffness_oloa, bearing_damping_ratio | bearing_damping_loa,
-                bearing_damping_oloa (optional: the six-DOF model, --dof 6)
+                bearing_damping_oloa (optional: the six-DOF model, --dof 6), pitch_errors
+                (one length per tooth, or a CSV with pitch_error_m), runout, runout_phase
+                (optional: tooth errors over the hunting period)
     [gear]      same keys as [pinion]
     [material]  youngs_modulus, poisson_ratio, density (optional, not used),
                 tooth_elasticity (optional: auto, plane-strain, plane-stress)
@@ -52,6 +54,8 @@ _BEARING_KEYS = {"bearing_stiffness_loa": "stiffness", "bearing_stiffness_oloa":
                  "bearing_damping_ratio": "dimensionless", "bearing_damping_loa": "damping",
                  "bearing_damping_oloa": "damping"}
 """Optional per-gear keys of the six-DOF model (with ``mass``)."""
+_ERROR_KEYS = ("pitch_errors", "runout", "runout_phase")
+"""Optional per-gear keys of the tooth errors (:mod:`gearjax.dynamics.hunting`)."""
 _RELIEF_SHAPES = {"linear": 1, "parabolic": 2}
 _SECTIONS = {"name", "mesh", "pinion", "gear", "material", "operating", "lubricant"}
 _LUBRICANT_KEYS = {"viscosity": "viscosity", "pressure_viscosity": "inverse_pressure",
@@ -70,6 +74,21 @@ class PairFile:
     backlash: float | None = None  # normal backlash along the line of action (m), if given
     supports: dict | None = None  # per gear: mass and the bearing keys given (SI)
     lubricant: dict | None = None  # the [lubricant] keys given (SI), if any
+    errors: dict | None = None  # per gear: pitch deviations, runout and its phase (SI), if any
+
+    def tooth_errors(self):
+        """The :class:`~gearjax.dynamics.hunting.ToothErrors` of the ``pitch_errors``,
+        ``runout`` and ``runout_phase`` keys, or ``None`` where the file gives none."""
+        if not self.errors:
+            return None
+        from .dynamics.hunting import make_tooth_errors
+
+        kw = {}
+        for label, e in self.errors.items():
+            kw[f"{label}_pitch"] = e.get("pitch_errors")
+            kw[f"{label}_runout"] = e.get("runout", 0.0)
+            kw[f"{label}_runout_phase"] = e.get("runout_phase", 0.0)
+        return make_tooth_errors(self.pair, **kw)
 
     def friction_lubricant(self):
         """The :class:`~gearjax.friction.Lubricant` of the ``[lubricant]`` section."""
@@ -249,10 +268,14 @@ def parse_pair(data: dict, source: str = "", default_name: str = "gear pair") ->
             raise GearInputError("mesh.backlash", mesh["backlash"], "must be >= 0 (normal "
                                  "backlash along the line of action)")
 
-    gears, relief, supports = {}, {}, {}
+    gears, relief, supports, errors = {}, {}, {}, {}
     for label in ("pinion", "gear"):
         section = _section(data, label)
-        _no_unknown(label, section, set(_GEAR_KEYS) | set(_GEAR_OPTIONAL) | set(_BEARING_KEYS))
+        _no_unknown(label, section, set(_GEAR_KEYS) | set(_GEAR_OPTIONAL) | set(_BEARING_KEYS)
+                    | set(_ERROR_KEYS))
+        tooth_errors = _tooth_errors(label, section, source)
+        if tooth_errors:
+            errors[label] = tooth_errors
         values = {}
         for key, dim in _GEAR_KEYS.items():
             raw = _required(label, section, key)
@@ -313,8 +336,48 @@ def parse_pair(data: dict, source: str = "", default_name: str = "gear pair") ->
                 raise GearInputError(f"{label}.tip_relief_start_diameter", r["start_diameter"],
                                      f"must lie between the base diameter {2 * rb:.6g} m and the "
                                      f"outside diameter {2 * ra:.6g} m")
-    return PairFile(pair=pair, input_torque=torque, source=source, relief=relief,
-                    backlash=backlash_loa, supports=supports, lubricant=lubricant)
+    pair_file = PairFile(pair=pair, input_torque=torque, source=source, relief=relief,
+                         backlash=backlash_loa, supports=supports, lubricant=lubricant,
+                         errors=errors or None)
+    pair_file.tooth_errors()  # validated now: one deviation per tooth, closing the circle
+    return pair_file
+
+
+def _tooth_errors(label: str, section: dict, source: str) -> dict:
+    """``pitch_errors`` (a list of lengths, or a CSV file with a ``pitch_error_m`` column,
+    relative to the gear file), ``runout`` (length) and ``runout_phase`` (angle), in SI."""
+    from .reading import numeric_columns, read_table
+
+    out = {}
+    raw = section.get("pitch_errors")
+    if isinstance(raw, str):
+        relative = not Path(raw).is_absolute() and source and not source.startswith("preset")
+        path = Path(source).parent / raw if relative else Path(raw)
+        header, rows = read_table(path, f"{label}.pitch_errors")
+        if "pitch_error_m" not in header:
+            raise GearInputError(f"{label}.pitch_errors", raw, "the CSV needs a column "
+                                 f"pitch_error_m (one row per tooth); it has {','.join(header)}")
+        out["pitch_errors"] = numeric_columns(path, header, rows, ["pitch_error_m"])[
+            "pitch_error_m"].tolist()
+    elif raw is not None:
+        if not isinstance(raw, list) or not raw:
+            raise GearInputError(f"{label}.pitch_errors", raw, "must be a list with one length "
+                                 "per tooth, e.g. [\"2 um\", \"-1 um\", ...], or a CSV file name")
+        out["pitch_errors"] = [_small_length(f"{label}.pitch_errors[{i}]", v)
+                               for i, v in enumerate(raw)]
+    if "runout" in section:
+        out["runout"] = _small_length(f"{label}.runout", section["runout"])
+    if "runout_phase" in section:
+        out["runout_phase"] = parse_quantity(f"{label}.runout_phase", section["runout_phase"],
+                                             "angle")
+    return out
+
+
+def _small_length(key: str, raw) -> float:
+    """A length that may be below the gear-file range (micrometre errors; 0 allowed)."""
+    if isinstance(raw, str):
+        check_length(key, raw)
+    return parse_quantity(key, raw, "length")
 
 
 def _lubricant(data: dict) -> dict | None:

@@ -239,3 +239,47 @@ def six_dof_reference(pair, u_k, bearings, speed, torque, mu, zeta, cycles, samp
                                 -(ky[0] * state[2] + cy[0] * state[8]),
                                 -(kx[0] * state[4] + cx[0] * state[10]), friction])
     return np.asarray(out).T
+
+
+def two_dof_reference_with_errors(pair, u_k, speed, torque, mu, zeta, cycles, samples,
+                                  pair_error, common_error):
+    """:func:`two_dof_reference` with tooth errors: the pair that entered at cycle ``n``
+    carries ``pair_error(n)`` (m) and every pair ``common_error(t) -> (e, de/dt)`` (m, m/s),
+    as ``N_j = k_j (d - e_j) + c_j (d' - e_j')``. Returns the DTE at ``samples`` phases of
+    every cycle, shape ``(cycles, samples)``."""
+    (spline, eps, rb1, rb2, j1, j2, s_a, pb, t1t2, u_p, c_ratio,
+     tc) = _reference_setup(pair, u_k, speed, zeta)
+    t2 = torque * rb2 / rb1
+
+    def rhs(t, y, c):
+        th1, w1, th2, w2 = y
+        tau = t / tc - c
+        d, dd = rb1 * th1 - rb2 * th2, rb1 * w1 - rb2 * w2
+        e0, de0 = common_error(t)
+        m1, m2 = torque, -t2
+        for j in (0, 1, 2):
+            u = tau + j
+            if u > eps:
+                continue
+            k = float(spline(u))
+            n = k * (d - e0 - pair_error(c - j)) + c_ratio * k * (dd - de0)
+            s = s_a + u * pb
+            sig = math.copysign(1.0, u_p - u)
+            m1 += -rb1 * n + mu * sig * n * s
+            m2 += rb2 * n - mu * sig * n * (t1t2 - s)
+        return [w1, m1 / j1, w2, m2 / j2]
+
+    jumps = sorted({0.0, eps % 1.0, u_p % 1.0, 1.0})
+    y = np.zeros(4)
+    y[0] = torque / rb1 / sum(float(spline(j)) for j in (0, 1, 2) if j <= eps) / rb1
+    out = np.zeros((cycles, samples))
+    grid = np.arange(samples) / samples
+    for c in range(cycles):
+        for a, b in zip(jumps[:-1], jumps[1:], strict=True):
+            pick = (grid >= a) & (grid < b)
+            sol = solve_ivp(rhs, ((c + a) * tc, (c + b) * tc), y, method="DOP853", rtol=1e-11,
+                            atol=1e-16, t_eval=np.append((c + grid[pick]) * tc, (c + b) * tc),
+                            args=(c,))
+            out[c, pick] = (rb1 * sol.y[0] - rb2 * sol.y[2])[:-1]
+            y = sol.y[:, -1]
+    return out

@@ -63,3 +63,19 @@ def test_tangent_needs_the_ltca(pf):
         build_stiffness(pf, "analytical", form="tangent")
     with pytest.raises(GearInputError, match="--stiffness-form"):
         build_stiffness(pf, "ltca", form="chord")
+
+
+def test_cli_stiffness_form(capsys):
+    import json
+
+    from gearjax.cli import main
+
+    means = {}
+    for form in ("secant", "tangent"):
+        assert main(["stiffness", "--preset", "nasa-art", "--model", "ltca",
+                     "--stiffness-form", form, "--samples-per-cycle", "256", "--json"]) == 0
+        means[form] = json.loads(capsys.readouterr().out)["mean_stiffness_n_per_m"]
+    assert means["tangent"] == pytest.approx(1.0291 * means["secant"], rel=2e-3)
+    assert main(["stiffness", "--preset", "nasa-art", "--model", "analytical",
+                 "--stiffness-form", "tangent"]) == 2
+    assert "--stiffness-form" in capsys.readouterr().err

@@ -256,3 +256,23 @@ def test_fit_range_warnings_and_mean_stiffness():
     # the generated root is thicker than the involute extended to the root: stiffer than the
     # 6.45e8 N/m of the involute-only tooth, below the paper's FE 7.99e8 N/m
     assert 7.0e8 < mean < 7.99e8
+
+
+def test_cli_reports_the_tooth_model(capsys):
+    import json
+
+    from gearjax.cli import main
+
+    assert main(["geometry", "--preset", "nasa-art", "--json"]) == 0
+    captured = capsys.readouterr()
+    out = json.loads(captured.out)
+    assert out["tooth_elasticity"] == "plane-strain"
+    assert out["pinion_sainsot_h_f_in_range"] is False
+    assert out["pinion_form_diameter_m"] < out["pinion_root_thickness_m"] * 1e3  # both there
+    assert "Sainsot" in captured.err and "h_f = 1.249" in captured.err
+    assert main(["geometry", "--preset", "nasa-art", "--json",
+                 "--tooth-elasticity", "plane-stress"]) == 0
+    assert json.loads(capsys.readouterr().out)["tooth_elasticity"] == "plane-stress"
+    with pytest.raises(SystemExit) as exit_:
+        main(["geometry", "--preset", "nasa-art", "--tooth-elasticity", "plain"])
+    assert exit_.value.code == 2 and "--tooth-elasticity" in capsys.readouterr().err

@@ -106,6 +106,7 @@ def _check_march(args, n) -> None:
 def run(args) -> None:
     from ..dynamics import DTEModel
     from ..dynamics.efficiency import efficiency
+    from ..dynamics.hunting import hunting_period
     from ..dynamics.post import dte_statistics, order_amplitudes
 
     check_outputs(args)
@@ -120,7 +121,11 @@ def run(args) -> None:
     model = DTEModel(build_stiffness(args, pair_file, torque_value),
                      friction_on_elastic_only=args.friction_on_elastic_only, friction=law)
     bearings = bearings_for(args, pair_file)
-    if bearings is not None:
+    errors = pair_file.tooth_errors()
+    if errors is not None:
+        _check_hunting(args, bearings)
+        columns, cycle, extra = _hunting(model, op, errors, n)
+    elif bearings is not None:
         from .simulate_six_dof import six_dof_point
 
         columns, cycle, extra = six_dof_point(args, model, bearings, op, n)
@@ -148,11 +153,13 @@ def run(args) -> None:
         "dte_mean_m": float(stats["mean"]),
         "dte_min_m": float(np.min(cycle)),
         "dte_rms_m": float(stats["rms"]),
-        "order_amplitude_m": {str(k + 1): float(a) for k, a in
-                              enumerate(order_amplitudes(cycle, min(10, n // 2 - 1)))},
+        "order_amplitude_m": {str(k + 1): float(a) for k, a in enumerate(
+            extra.pop("_orders") if "_orders" in extra
+            else order_amplitudes(cycle, min(10, n // 2 - 1)))},
         "mesh_power_loss_w": power,
         "efficiency": float(efficiency(model, op, power)),
     }
+    summary["hunting_period_cycles"] = hunting_period(model.pair)
     summary.update(extra)
     summary.update(friction_summary(model, op))
     if extra.get("contact_loss") and extra.get("contact") == "linear":
@@ -182,6 +189,44 @@ def _force_columns(labels, time, phase, dte, rate, normal, friction, back=None):
         columns[f"{lab}_normal_n"] = normal[:, i]
         columns[f"{lab}_friction_n"] = friction[:, i]
     return columns
+
+
+def _check_hunting(args, bearings) -> None:
+    """Tooth errors are solved by the linear single-DOF periodic path only."""
+    from ..errors import GearInputError
+
+    for bad, option, value in ((args.contact != "linear", "--contact", args.contact),
+                               (bearings is not None, "--dof", args.dof),
+                               (args.method == "march", "--method", args.method)):
+        if bad:
+            raise GearInputError(option, value, "the gear file has tooth errors (pitch_errors, "
+                                 "runout), which the linear single-DOF periodic solution over "
+                                 "the hunting period solves: use --contact linear, --dof 1, "
+                                 "--method periodic")
+
+
+def _hunting(model, op, errors, n):
+    """The steady state over the hunting period: every sample of it, and its spectrum."""
+    from ..dynamics.efficiency import sampled_power_loss
+    from ..dynamics.hunting import hunting_forces, hunting_response, spectrum
+
+    res = hunting_response(model, op, errors, n)
+    forces = {k: np.asarray(v) for k, v in hunting_forces(model, op, errors, res).items()}
+    time, phase, dte, rate = (np.asarray(x) for x in (res.time, res.phase, res.dte,
+                                                      res.dte_rate))
+    columns = _force_columns(slot_labels(model.stiffness), time, phase, dte, rate,
+                             forces["normal"], forces["friction"])
+    orders, amp = spectrum(res)
+    top = np.argsort(amp[1:])[::-1][:12] + 1
+    extra = {"contact": "linear", "solution": "periodic over the hunting period",
+             "_power": sampled_power_loss(model, op, np.mod(phase, 1.0), forces["normal"]),
+             "floquet_multipliers_abs": [float(a) for a in np.abs(np.asarray(res.multipliers))],
+             "stable": bool(res.stable), "contact_loss": bool(np.min(dte) <= 0),
+             "spectrum_lines": [{"mesh_order": float(orders[i]),
+                                 "pinion_order": float(orders[i] * model.pair.pinion.teeth),
+                                 "amplitude_m": float(amp[i])} for i in top],
+             "_orders": amp[res.cycles * np.arange(1, min(10, n // 2 - 1) + 1)]}
+    return columns, dte, extra
 
 
 def _linear(args, model, op, n):

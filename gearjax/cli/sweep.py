@@ -104,6 +104,12 @@ def run(args) -> None:
     speeds = _positive("--speed-rpm", args.speed_rpm, range_or_list("--speed-rpm",
                                                                     args.speed_rpm))
     pair_file = load(args)
+    if pair_file.errors:
+        raise GearInputError(
+            "pitch_errors/runout", ", ".join(sorted(pair_file.errors)),
+            "the gear file has tooth errors; sweeps solve one mesh cycle per point and do not "
+            "take them yet: run simulate per speed (the hunting-period steady state) or "
+            "gearjax.dynamics.hunting.hunting_response")
     law = friction_law(args, pair_file)
     mu_option, mu_text = friction_values(args, law, "0,0.1")
     mus = number_list(mu_option, mu_text)

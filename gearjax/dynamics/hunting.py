@@ -1,0 +1,282 @@
+"""Tooth-to-tooth errors and the exact periodic steady state over the hunting period.
+
+Real gears are not perfect: every tooth sits a little off its nominal place (pitch, or
+spacing, errors) and every gear runs a little eccentric (runout). They put shaft orders and
+sidebands into a measured DTE spectrum. With them the excitation repeats only when the same
+two teeth meet again, after the *hunting period* of ``N = z_1 z_2 / gcd(z_1, z_2)`` mesh
+cycles.
+
+Errors (all along the line of action, in the equation's ``N_j = k_j (delta - e_j) + c_j
+(delta' - e_j')``, docs/physics.md section 8):
+
+* **Pitch deviations** ``f_i`` of each gear's teeth (ISO 1328 single pitch deviations on the
+  reference circle: actual minus nominal pitch from tooth ``i - 1`` to tooth ``i``; they sum
+  to zero over the revolution). Tooth ``i`` is then ``F_i = sum_{k <= i} f_k`` off its nominal
+  place, ``F_i cos(alpha)`` along the line of action. A positive ``F_i`` sets the drive flank
+  back (like removed material): the pair carries load later. The pair that enters at A at the
+  start of mesh cycle ``n`` is pinion tooth ``n mod z_1`` with gear tooth ``n mod z_2``; its
+  error ``e = (F1_{n mod z1} + F2_{n mod z2}) cos(alpha)`` holds for its whole engagement.
+* **Runout** (eccentricity ``r_e`` at phase ``psi``) of each gear moves every pair's flank by
+  the same ``r_e sin(2 pi (n + tau) / z + psi)`` along the line of action: one cycle per
+  revolution of that gear (``z`` mesh cycles), ``psi`` its phase at the start of cycle 0.
+
+The equation stays linear with the same homogeneous part in every mesh cycle; the errors only
+add forcing. So the one-cycle map of cycle ``c`` is ``X_{c+1} = Phi X_c + c_0 + sum_b w_{b,c}
+d_b``: ``Phi`` and the nominal ``c_0`` from :mod:`gearjax.dynamics.periodic`, ``d_b`` the
+response over one cycle to a unit error of basis ``b`` (one per pair slot for the pitch errors,
+a cosine and a sine per gear for the runout), and ``w_{b,c}`` the cycle's error amplitudes. The
+periodic steady state over ``N`` cycles is the fixed point of the product of the ``N`` maps,
+``X_0 = (I - Phi^N)^-1 sum_c Phi^(N-1-c) (c_0 + sum_b w_{b,c} d_b)``, as exact as the
+one-cycle solution (the same Magnus substeps), with the same Floquet multipliers.
+"""
+
+from __future__ import annotations
+
+import math
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, Float
+
+from ..errors import GearInputError, SolverError, UnstableError
+from ..geometry import GearPair
+from .model import DTEModel, Operating, check_operating, require_coulomb
+from .periodic import (
+    _STABLE_TOL,
+    CycleCoefficients,
+    coefficients_jit,
+    cycle_map,
+    gauss_coefficients,
+    make_grid,
+    slot_terms_at_gauss_points,
+    substep_maps,
+)
+
+
+def hunting_period(pair: GearPair) -> int:
+    """Mesh cycles until the same two teeth meet again: ``z_1 z_2 / gcd(z_1, z_2)``."""
+    z1, z2 = pair.pinion.teeth, pair.gear.teeth
+    return z1 * z2 // math.gcd(z1, z2)
+
+
+class ToothErrors(eqx.Module):
+    """Pitch deviations and runout of both gears (m, rad; module docstring)."""
+
+    pinion_pitch: Float[Array, " z1"]
+    gear_pitch: Float[Array, " z2"]
+    pinion_runout: Float[Array, ""]
+    pinion_runout_phase: Float[Array, ""]
+    gear_runout: Float[Array, ""]
+    gear_runout_phase: Float[Array, ""]
+
+
+def make_tooth_errors(pair: GearPair, pinion_pitch=None, gear_pitch=None, pinion_runout=0.0,
+                      pinion_runout_phase=0.0, gear_runout=0.0, gear_runout_phase=0.0
+                      ) -> ToothErrors:
+    """Validated :class:`ToothErrors`: one pitch deviation per tooth (m, default none),
+    summing to zero over the revolution; runout amplitudes (m, >= 0) and phases (rad)."""
+    pitch = []
+    for label, values, z in (("pinion", pinion_pitch, pair.pinion.teeth),
+                             ("gear", gear_pitch, pair.gear.teeth)):
+        f = np.zeros(z) if values is None else np.asarray(values, dtype=float).ravel()
+        if f.size != z:
+            raise GearInputError(f"{label}.pitch_errors", f"{f.size} values",
+                                 f"must give one pitch deviation per tooth ({z})")
+        if not np.all(np.isfinite(f)) or np.max(np.abs(f), initial=0.0) > 0.1 * float(
+                pair.module):
+            raise GearInputError(f"{label}.pitch_errors", f"max |f| = {np.max(np.abs(f)):.3g} m",
+                                 "must be finite and below 0.1 module")
+        total = float(f.sum())
+        if abs(total) > 1e-9 * max(1.0, float(np.abs(f).sum())) + 1e-12:
+            raise GearInputError(
+                f"{label}.pitch_errors", f"sum {total:.6g} m",
+                "single pitch deviations must sum to zero over a revolution (the teeth close "
+                "the circle); subtract their mean")
+        pitch.append(jnp.asarray(f))
+    for key, value in (("pinion.runout", pinion_runout), ("gear.runout", gear_runout)):
+        if not (math.isfinite(float(value)) and 0 <= float(value) <= 0.1 * float(pair.module)):
+            raise GearInputError(key, value, "must be finite, >= 0 and below 0.1 module")
+    for key, value in (("pinion.runout_phase", pinion_runout_phase),
+                       ("gear.runout_phase", gear_runout_phase)):
+        if not math.isfinite(float(value)):
+            raise GearInputError(key, value, "must be a finite angle")
+    return ToothErrors(pitch[0], pitch[1], jnp.asarray(float(pinion_runout)),
+                       jnp.asarray(float(pinion_runout_phase)), jnp.asarray(float(gear_runout)),
+                       jnp.asarray(float(gear_runout_phase)))
+
+
+def pair_errors(pair: GearPair, errors: ToothErrors, n) -> Array:
+    """Pitch error along the line of action (m) of the pair that enters at cycle ``n``."""
+    n = jnp.asarray(n)
+    f1 = jnp.cumsum(errors.pinion_pitch)[jnp.mod(n, pair.pinion.teeth)]
+    f2 = jnp.cumsum(errors.gear_pitch)[jnp.mod(n, pair.gear.teeth)]
+    return (f1 + f2) * jnp.cos(pair.pressure_angle)
+
+
+def runout_error(pair: GearPair, errors: ToothErrors, cycles) -> Array:
+    """Runout error along the line of action (m), common to every pair, at ``cycles`` mesh
+    cycles from the start (``n + tau``)."""
+    c = jnp.asarray(cycles)
+    return (errors.pinion_runout * jnp.sin(2 * jnp.pi * c / pair.pinion.teeth
+                                           + errors.pinion_runout_phase)
+            + errors.gear_runout * jnp.sin(2 * jnp.pi * c / pair.gear.teeth
+                                           + errors.gear_runout_phase))
+
+
+class HuntingResponse(eqx.Module):
+    """Periodic steady state over the hunting period (SI units).
+
+    Attributes:
+        cycles: the hunting period ``N`` (mesh cycles).
+        phase: output phases in mesh cycles, ``k / M`` for ``k = 0 .. N M - 1``.
+        time: ``phase * t_c`` (s).
+        dte: dynamic transmission error (m). dte_rate: its time derivative (m/s).
+        multipliers: Floquet multipliers of one mesh cycle. stable: none outside the circle.
+    """
+
+    cycles: int = eqx.field(static=True)
+    phase: Array
+    time: Array
+    dte: Array
+    dte_rate: Array
+    multipliers: Array
+    stable: Array
+
+
+def _basis_sums(model: DTEModel, coef: CycleCoefficients):
+    """``(p0, p1, q0, q1)`` of a unit error of each basis (stacked on a leading axis): one per
+    pair slot (that slot's error, constant over the cycle), then ``cos(2 pi tau / z)`` and
+    ``sin(2 pi tau / z)`` of every pair for the pinion and the gear."""
+    pair = model.pair
+    t = slot_terms_at_gauss_points(model, coef.grid)
+    kap, s = t["kappa"], t["s"]
+    sb = jnp.sign(pair.s_P - s) * pair.beta(s) * kap
+    out = [(kap[..., j], sb[..., j], jnp.zeros_like(kap[..., j]), jnp.zeros_like(kap[..., j]))
+           for j in range(kap.shape[-1])]
+    tau = coef.grid.gauss
+    k_sum, sb_sum = kap.sum(-1), sb.sum(-1)
+    for z in (pair.pinion.teeth, pair.gear.teeth):
+        w = 2 * jnp.pi / z
+        for shape, slope in ((jnp.cos(w * tau), -w * jnp.sin(w * tau)),
+                             (jnp.sin(w * tau), w * jnp.cos(w * tau))):
+            out.append((shape * k_sum, shape * sb_sum, slope * k_sum, slope * sb_sum))
+    return tuple(jnp.stack(x) for x in zip(*out, strict=True))
+
+
+def basis_weights(model: DTEModel, errors: ToothErrors) -> Array:
+    """``w_{b,c}`` (``N x bases``, m): each cycle's amplitude of every error basis."""
+    pair = model.pair
+    n = hunting_period(pair)
+    c = jnp.arange(n)
+    slots = model.stiffness.slots
+    cols = [pair_errors(pair, errors, c - j) for j in slots]
+    for amp, ph, z in ((errors.pinion_runout, errors.pinion_runout_phase, pair.pinion.teeth),
+                       (errors.gear_runout, errors.gear_runout_phase, pair.gear.teeth)):
+        a = 2 * jnp.pi * c / z + ph  # r sin(a + w tau) = r sin(a) cos(w tau) + r cos(a) sin(w tau)
+        cols += [amp * jnp.sin(a), amp * jnp.cos(a)]
+    return jnp.stack(cols, -1)
+
+
+@eqx.filter_jit
+def _hunting(model: DTEModel, op: Operating, coef: CycleCoefficients, weights):
+    def maps_for(p0, p1, q0, q1):
+        c = CycleCoefficients(coef.grid, coef.b0, coef.b1, p0, p1, q0, q1)
+        c1, c2 = gauss_coefficients(model, op, c)
+        return jnp.stack(cycle_map(substep_maps(c.grid.h, c1, c2)))  # (6, M)
+
+    nominal = maps_for(coef.p0, coef.p1, coef.q0, coef.q1)
+    zero = jnp.zeros_like(coef.p0)
+    free = maps_for(zero, zero, zero, zero)
+    basis = jax.vmap(maps_for)(*_basis_sums(model, coef)) - free  # (B, 6, M): forcing only
+    # the basis responses are per metre of error (the equation divides errors by x_s)
+    aff = jnp.array([2, 5])
+    forcing = nominal[aff] + jnp.einsum("cb,bkm->ckm", weights, basis[:, aff])
+    phi = nominal[jnp.array([0, 1, 3, 4]), -1].reshape(2, 2)  # (N, 2, M) above; Phi 2 x 2
+
+    def step(x, f):
+        return phi @ x + f[:, -1], x
+
+    y, _ = jax.lax.scan(step, jnp.zeros(2), forcing)  # sum_c Phi^(N-1-c) f_c
+    phi_n = jnp.linalg.matrix_power(phi, weights.shape[0])
+    x0 = jnp.linalg.solve(jnp.eye(2) - phi_n, y)
+    _, starts = jax.lax.scan(step, x0, forcing)  # X_c at the start of every cycle, (N, 2)
+    hom = nominal[jnp.array([0, 1, 3, 4])].reshape(2, 2, -1)  # (2, 2, M)
+    ends = jnp.einsum("ijm,cj->cim", hom, starts) + forcing  # state at (k + 1) / M, (N, 2, M)
+    states = jnp.concatenate([starts[:, :, None], ends[:, :, :-1]], -1)  # at k / M
+    half_tr = 0.5 * (phi[0, 0] + phi[1, 1])
+    det = phi[0, 0] * phi[1, 1] - phi[0, 1] * phi[1, 0]
+    disc = jnp.sqrt((half_tr**2 - det).astype(complex))
+    lam = jnp.stack([half_tr + disc, half_tr - disc])
+    return states, lam
+
+
+def hunting_response(model: DTEModel, op: Operating, errors: ToothErrors,
+                     samples_per_cycle: int = 64, substeps: int | None = None
+                     ) -> HuntingResponse:
+    """The periodic steady state of the DTE over the hunting period with tooth errors.
+
+    Linear mesh, Coulomb friction (the constant-law path of :mod:`gearjax.dynamics.periodic`).
+
+    Raises:
+        GearInputError: bad operating values; UnstableError: a Floquet multiplier outside
+        the unit circle; SolverError: a non-finite result.
+    """
+    check_operating(op)
+    require_coulomb(model, "the hunting-period steady state")
+    grid = make_grid(model, op.speed, samples_per_cycle, substeps, op.mu, op.zeta)
+    coef = coefficients_jit(model, grid)
+    weights = basis_weights(model, errors)
+    states, lam = _hunting(model, op, coef, weights)
+    states, lam = np.asarray(states), np.asarray(lam)
+    rpm = float(op.speed) * 30 / math.pi
+    if not (np.all(np.isfinite(states)) and np.all(np.isfinite(lam))):
+        raise SolverError(f"the hunting-period solution is not finite at {rpm:.6g} rpm")
+    stable = bool(np.max(np.abs(lam)) <= 1 + _STABLE_TOL)
+    if not stable:
+        raise UnstableError(f"parametrically unstable at {rpm:.6g} rpm: Floquet multipliers "
+                            f"|lambda| = {abs(lam[0]):.6g}, {abs(lam[1]):.6g} (> 1)")
+    n = states.shape[0]
+    xs = float(model.static_deflection(op.torque))
+    tc = float(model.pair.mesh_period(op.speed))
+    phase = np.arange(n * samples_per_cycle) / samples_per_cycle
+    return HuntingResponse(
+        cycles=n, phase=jnp.asarray(phase), time=jnp.asarray(phase * tc),
+        dte=jnp.asarray(states[:, 0].reshape(-1) * xs),
+        dte_rate=jnp.asarray(states[:, 1].reshape(-1) * xs / tc),
+        multipliers=jnp.asarray(lam), stable=jnp.asarray(stable))
+
+
+def spectrum(res: HuntingResponse) -> tuple[np.ndarray, np.ndarray]:
+    """``(orders, amplitude)``: the one-sided amplitude spectrum of the DTE over the hunting
+    period, ``A`` of ``A cos(2 pi order tau + p)``, at mesh orders ``k / N`` (``k = 0`` the
+    mean). Pinion shaft orders are multiples of ``1 / z_1``, the gear's of ``1 / z_2``."""
+    x = np.asarray(res.dte)
+    c = np.fft.rfft(x) / x.size
+    amp = 2 * np.abs(c)
+    amp[0] /= 2
+    return np.arange(c.size) / res.cycles, amp
+
+
+def hunting_forces(model: DTEModel, op: Operating, errors: ToothErrors,
+                   res: HuntingResponse) -> dict[str, Array]:
+    """Per-slot normal loads ``N_j = k_j (delta - e_j) + c_j (delta' - e_j')`` (N) and
+    friction forces ``mu sigma_j N_j`` (N) at every sample of ``res``, the pair's pitch error
+    and the runout in ``e_j``."""
+    pair = model.pair
+    phase = jnp.asarray(res.phase)
+    tau = jnp.mod(phase, 1.0)
+    cycle = jnp.floor(phase).astype(int)
+    t = model.slot_terms(tau)
+    slots = jnp.asarray(model.stiffness.slots)
+    tc = pair.mesh_period(op.speed)
+    rate_r = jax.jvp(lambda c: runout_error(pair, errors, c), (phase,),
+                     (jnp.ones_like(phase),))[1]
+    e = t["e"] + pair_errors(pair, errors, cycle[:, None] - slots) + runout_error(
+        pair, errors, phase)[:, None]
+    de = t["de"] + rate_r[:, None]
+    k = t["k"]
+    c = 2 * op.zeta * jnp.sqrt(pair.effective_mass / model.mean_stiffness) * k
+    normal = k * (res.dte[:, None] - e) + c * (res.dte_rate[:, None] - de / tc)
+    return {"normal": normal, "friction": op.mu * t["sigma"] * normal}
