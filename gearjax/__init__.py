@@ -8,6 +8,7 @@ import jax as _jax
 
 _jax.config.update("jax_enable_x64", True)
 
+from .design import make_pair as make_pair  # noqa: E402
 from .errors import GearInputError as GearInputError  # noqa: E402
 from .errors import GeometryError as GeometryError  # noqa: E402
 from .gearfile import load_pair as load_pair  # noqa: E402
@@ -16,6 +17,5 @@ from .gearfile import preset_names as preset_names  # noqa: E402
 from .geometry import Gear as Gear  # noqa: E402
 from .geometry import GearPair as GearPair  # noqa: E402
 from .geometry import geometry_summary as geometry_summary  # noqa: E402
-from .geometry import make_pair as make_pair  # noqa: E402
 
 __version__ = "0.1.0"

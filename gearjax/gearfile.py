@@ -4,6 +4,8 @@ Layout (``README.md`` gives the full key list)::
 
     name = "NASA-ART"
     [mesh]      diametral_pitch | module, pressure_angle, center_distance (optional),
+                transmission_error (optional: a CSV pinion_angle_deg,te_m over one
+                pinion revolution, a single-flank measurement),
                 backlash (optional: normal backlash along the line of action, for the
                 nonlinear mesh; default from the tooth thicknesses and centre distance)
     [pinion]    teeth, outside_diameter, face_width, rim_diameter, inertia, root_diameter
@@ -33,8 +35,9 @@ from pathlib import Path
 
 import jax.numpy as jnp
 
+from .design import make_pair
 from .errors import GearInputError
-from .geometry import GearPair, make_pair
+from .geometry import GearPair
 from .reading import check_length, read_text
 from .units import parse_quantity
 
@@ -83,8 +86,10 @@ class PairFile:
             return None
         from .dynamics.hunting import make_tooth_errors
 
-        kw = {}
+        kw = {"transmission_error": self.errors.get("mesh", {}).get("transmission_error")}
         for label, e in self.errors.items():
+            if label == "mesh":
+                continue
             kw[f"{label}_pitch"] = e.get("pitch_errors")
             kw[f"{label}_runout"] = e.get("runout", 0.0)
             kw[f"{label}_runout_phase"] = e.get("runout_phase", 0.0)
@@ -243,7 +248,7 @@ def parse_pair(data: dict, source: str = "", default_name: str = "gear pair") ->
 
     mesh = _section(data, "mesh")
     _no_unknown("mesh", mesh, {"diametral_pitch", "module", "pressure_angle", "center_distance",
-                               "backlash"})
+                               "backlash", "transmission_error"})
     if ("module" in mesh) == ("diametral_pitch" in mesh):
         raise GearInputError("mesh.module", mesh.get("module"),
                              "give exactly one of mesh.module or mesh.diametral_pitch")
@@ -336,6 +341,8 @@ def parse_pair(data: dict, source: str = "", default_name: str = "gear pair") ->
                 raise GearInputError(f"{label}.tip_relief_start_diameter", r["start_diameter"],
                                      f"must lie between the base diameter {2 * rb:.6g} m and the "
                                      f"outside diameter {2 * ra:.6g} m")
+    if "transmission_error" in mesh:
+        errors["mesh"] = {"transmission_error": _te_table(mesh["transmission_error"], source)}
     pair_file = PairFile(pair=pair, input_torque=torque, source=source, relief=relief,
                          backlash=backlash_loa, supports=supports, lubricant=lubricant,
                          errors=errors or None)
@@ -351,8 +358,7 @@ def _tooth_errors(label: str, section: dict, source: str) -> dict:
     out = {}
     raw = section.get("pitch_errors")
     if isinstance(raw, str):
-        relative = not Path(raw).is_absolute() and source and not source.startswith("preset")
-        path = Path(source).parent / raw if relative else Path(raw)
+        path = _beside(raw, source)
         header, rows = read_table(path, f"{label}.pitch_errors")
         if "pitch_error_m" not in header:
             raise GearInputError(f"{label}.pitch_errors", raw, "the CSV needs a column "
@@ -371,6 +377,31 @@ def _tooth_errors(label: str, section: dict, source: str) -> dict:
         out["runout_phase"] = parse_quantity(f"{label}.runout_phase", section["runout_phase"],
                                              "angle")
     return out
+
+
+def _beside(raw: str, source: str) -> Path:
+    """A file named in a gear file: relative to the gear file's folder."""
+    relative = not Path(raw).is_absolute() and source and not source.startswith("preset")
+    return Path(source).parent / raw if relative else Path(raw)
+
+
+def _te_table(raw, source: str) -> tuple[list[float], list[float]]:
+    """``mesh.transmission_error``: a CSV with ``pinion_angle_deg,te_m`` over one pinion
+    revolution (angles in degrees from 0, equally spaced; TE in m along the line of action)."""
+    import math
+
+    from .reading import numeric_columns, read_table
+
+    if not isinstance(raw, str):
+        raise GearInputError("mesh.transmission_error", raw, "must name a CSV file with the "
+                             "columns pinion_angle_deg,te_m")
+    path = _beside(raw, source)
+    header, rows = read_table(path, "mesh.transmission_error")
+    if not {"pinion_angle_deg", "te_m"} <= set(header):
+        raise GearInputError("mesh.transmission_error", raw, "the CSV needs the columns "
+                             f"pinion_angle_deg,te_m; it has {','.join(header)}")
+    cols = numeric_columns(path, header, rows, ["pinion_angle_deg", "te_m"])
+    return [math.radians(a) for a in cols["pinion_angle_deg"]], cols["te_m"].tolist()
 
 
 def _small_length(key: str, raw) -> float:

@@ -23,6 +23,7 @@ import xarray as xr
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
 from .dynamics.efficiency import efficiency, loss_coefficients, mean_power_loss
+from .dynamics.hunting import hunting_period
 from .dynamics.model import DTEModel, Operating, check_operating
 from .dynamics.periodic import coefficients_jit, make_grid, steady_state_and_edges
 from .dynamics.post import order_amplitudes
@@ -307,6 +308,7 @@ def _dataset(model, out, torques, zetas, mus, speeds, m, orders, substeps, n_dev
         "youngs_modulus_pa": float(pair.youngs_modulus),
         "poisson_ratio": float(pair.poisson_ratio),
         "tooth_elasticity": pair.tooth_elasticity,
+        "hunting_period_cycles": hunting_period(pair),
         "tooth_model_warnings": " | ".join(tooth_model_warnings(pair)) or "none",
         "pinion_inertia_kg_m2": float(pair.pinion.inertia),
         "gear_inertia_kg_m2": float(pair.gear.inertia),

@@ -42,9 +42,12 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike, Float
 
-from .geometry import CUTTER_ADDENDUM as CUTTER_ADDENDUM
-from .geometry import CUTTER_TIP_RADIUS as CUTTER_TIP_RADIUS
 from .geometry import GearPair, involute
+
+CUTTER_ADDENDUM = 1.25
+"""Default cutter addendum, in modules (ISO 53 basic rack, profiles A to C)."""
+CUTTER_TIP_RADIUS = 0.38
+"""Default cutter tip radius, in modules (ISO 53 profile A)."""
 
 
 class ToothShape(eqx.Module):

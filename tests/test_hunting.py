@@ -8,17 +8,16 @@ import pytest
 from helpers import two_dof_reference_with_errors
 
 import gearjax
+from gearjax.design import make_pair
 from gearjax.dynamics import DTEModel, Operating, rpm
 from gearjax.dynamics.hunting import (
     hunting_period,
     hunting_response,
     make_tooth_errors,
     pair_errors,
-    runout_error,
     spectrum,
 )
 from gearjax.errors import GearInputError
-from gearjax.geometry import make_pair
 from gearjax.stiffness import PairCurve, PotentialEnergy
 
 TORQUE = 2000 * 4.4482216152605 * 0.0254
@@ -54,16 +53,25 @@ def test_hunting_steady_state_against_long_marching():
     fn = float(model.natural_frequency()) / (2 * math.pi)
     speed = 0.7 * fn * 60 / pair.pinion.teeth  # mesh at 0.7 of the mode (rpm)
     torque, mu, zeta, m = 150.0, 0.08, 0.08, 32
-    errors = _errors(pair, np.random.default_rng(3))
+    rng = np.random.default_rng(3)
+    f1, f2 = (rng.normal(0.0, 2e-6, z) for z in (20, 40))
+    # a measured TE over one pinion revolution: 360 rows of a known function (pinion angle th)
+    te = lambda th: 2e-6 * np.sin(3 * th + 0.4) + 0.5e-6 * np.cos(20 * th)  # noqa: E731
+    dte = lambda th: 6e-6 * np.cos(3 * th + 0.4) - 10e-6 * np.sin(20 * th)  # noqa: E731
+    angles = np.arange(360) * 2 * np.pi / 360
+    errors = make_tooth_errors(pair, pinion_pitch=f1 - f1.mean(), gear_pitch=f2 - f2.mean(),
+                               pinion_runout=8e-6, pinion_runout_phase=0.7, gear_runout=5e-6,
+                               gear_runout_phase=-1.2, transmission_error=(angles, te(angles)))
     res = hunting_response(model, Operating(rpm(speed), torque, mu, zeta), errors, m)
     n = res.cycles
     tc = float(pair.mesh_period(rpm(speed)))
 
-    def common(t):
+    def common(t):  # runout r sin(2 pi c / z + psi) of both gears and the TE, written out
         c = t / tc
-        e, de = (float(x) for x in (runout_error(pair, errors, c),
-                                    (runout_error(pair, errors, c + 1e-6)
-                                     - runout_error(pair, errors, c - 1e-6)) / 2e-6 / tc))
+        a1, a2 = 2 * np.pi * c / 20, 2 * np.pi * c / 40
+        e = 8e-6 * np.sin(a1 + 0.7) + 5e-6 * np.sin(a2 - 1.2) + te(a1)
+        de = (8e-6 * np.cos(a1 + 0.7) * 2 * np.pi / 20 + 5e-6 * np.cos(a2 - 1.2) * 2 * np.pi / 40
+              + dte(a1) * 2 * np.pi / 20) / tc
         return e, de
 
     pitch = np.asarray(pair_errors(pair, errors, np.arange(-3, 3 * n)))
@@ -109,6 +117,11 @@ def test_pitch_errors_must_close_the_circle():
         make_tooth_errors(pair, gear_pitch=np.zeros(30))
     with pytest.raises(GearInputError, match="pinion.runout"):
         make_tooth_errors(pair, pinion_runout=-1e-6)
+    angles = np.linspace(0.0, 2 * np.pi, 36, endpoint=False)
+    with pytest.raises(GearInputError, match="mesh.transmission_error.*equally spaced"):
+        make_tooth_errors(pair, transmission_error=(angles ** 1.01, np.zeros(36)))
+    with pytest.raises(GearInputError, match="mesh.transmission_error.*at least 8"):
+        make_tooth_errors(pair, transmission_error=(angles[:4], np.zeros(4)))
     # deviations that sum to zero leave every tooth back in place after a revolution
     g = np.random.default_rng(0).normal(0, 1e-6, 25)
     e = make_tooth_errors(pair, pinion_pitch=g - g.mean())
@@ -117,8 +130,8 @@ def test_pitch_errors_must_close_the_circle():
 
 
 def test_gear_file_errors_and_the_cli(tmp_path, capsys):
-    """pitch_errors as a list and as a CSV, runout with its phase: simulate solves the hunting
-    period and reports it; a sweep refuses them; bad deviations name the key."""
+    """pitch_errors as a list and as a CSV, runout with its phase, a TE table: simulate and
+    sweep solve the hunting period and report it; bad deviations name the key."""
     import json
 
     from helpers import NASA_ART, write_pair
@@ -130,9 +143,12 @@ def test_gear_file_errors_and_the_cli(tmp_path, capsys):
     f -= f.mean()
     g = rng.normal(0, 1.0, 31)
     g -= g.mean()
+    (tmp_path / "te.csv").write_text("pinion_angle_deg,te_m\n" + "".join(
+        f"{a},{1e-6 * math.sin(math.radians(a)):.15e}\n" for a in range(0, 360, 2)))
     (tmp_path / "gear_pitch.csv").write_text(
         "pitch_error_m\n" + "\n".join(f"{x * 1e-6:.12e}" for x in g) + "\n")
-    data = {**NASA_ART, "pinion": {**NASA_ART["pinion"], "tooth_thickness": "0.196 in",
+    data = {**NASA_ART, "mesh": {**NASA_ART["mesh"], "transmission_error": "te.csv"},
+            "pinion": {**NASA_ART["pinion"], "tooth_thickness": "0.196 in",
                                    "pitch_errors": [f"{x:.12f} um" for x in f],
                                    "runout": "5 um", "runout_phase": "30 deg"},
             "gear": {**NASA_ART["gear"], "tooth_thickness": "0.196 in",
@@ -141,7 +157,10 @@ def test_gear_file_errors_and_the_cli(tmp_path, capsys):
     pf = gearjax.load_pair(path)
     errors = pf.tooth_errors()
     np.testing.assert_allclose(np.asarray(errors.gear_pitch), g * 1e-6, rtol=1e-10)
-    assert float(errors.pinion_runout_phase) == pytest.approx(math.radians(30))
+    # 5 um sin(x + 30 deg) = 2.5 um cos(x) + 4.33 um sin(x); the TE table adds its harmonics
+    np.testing.assert_allclose(np.asarray(errors.pinion_orders)[:2],
+                               [[2.5e-6, 5e-6 * math.cos(math.radians(30)) + 1e-6], [0, 0]],
+                               atol=1e-15)
     out = tmp_path / "h.csv"
     assert main(["simulate", "--pair", str(path), "--speed-rpm", "3000", "--mu", "0.1",
                  "--stiffness", "analytical", "--contact", "linear", "--samples-per-cycle",
@@ -152,8 +171,25 @@ def test_gear_file_errors_and_the_cli(tmp_path, capsys):
     lines = {round(x["pinion_order"], 6) for x in summary["spectrum_lines"]}
     assert 1.0 in lines  # the pinion's first shaft order
     assert len(out.read_text().splitlines()) == 775 * 16 + 1
-    assert main(["sweep", "--pair", str(path), "--speed-rpm", "1000:2000:500",
-                 "--out", str(tmp_path / "sw")]) == 2
+    # the sweep over the hunting period: the same steady state as simulate's at 3000 rpm
+    assert main(["sweep", "--pair", str(path), "--speed-rpm", "2000,3000", "--mu", "0.1",
+                 "--stiffness", "analytical", "--samples-per-cycle", "16", "--torque",
+                 "2000 lbf*in", "--out", str(tmp_path / "sw"), "--quiet"]) == 0
+    assert "hunting period" in capsys.readouterr().err
+    import xarray as xr
+
+    with xr.open_dataset(tmp_path / "sw" / "sweep_hunting.nc") as ds:
+        assert ds.attrs["hunting_period_cycles"] == 775
+        ptp = float(ds["dte_ptp_m"].sel(speed_rpm=3000.0).squeeze())
+        assert ptp == pytest.approx(summary["dte_ptp_m"], rel=1e-6)
+        first = float(ds["pinion_order_amplitude_m"].sel(speed_rpm=3000.0, shaft_order=1)
+                      .squeeze())
+        want = [x["amplitude_m"] for x in summary["spectrum_lines"]
+                if round(x["pinion_order"], 6) == 1.0][0]
+        assert first == pytest.approx(want, rel=1e-6)
+    assert (tmp_path / "sw" / "hunting_orders.png").stat().st_size > 10_000
+    assert main(["sweep", "--pair", str(path), "--contact", "nonlinear", "--torque", "200",
+                 "--out", str(tmp_path / "sw2")]) == 2
     assert "tooth errors" in capsys.readouterr().err
     bad = {**data, "pinion": {**data["pinion"], "pitch_errors": ["1 um"] * 25}}
     with pytest.raises(GearInputError, match="pinion.pitch_errors.*sum to zero"):

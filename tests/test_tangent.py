@@ -1,5 +1,6 @@
 """The LTCA's tangent stiffness: dW/d delta at the loaded state, with the gaps as errors."""
 
+import equinox as eqx
 import numpy as np
 import pytest
 
@@ -31,16 +32,17 @@ def test_tangent_is_the_derivative_of_the_load(pf, forms):
     kinks = np.array(tangent.jump_phases())
     far = np.min(np.abs(((tau[:, None] - kinks) + 0.5) % 1 - 0.5), -1) > 2e-3
     h = 1e-4
-    lo = build_stiffness(pf, "ltca", torque=TORQUE * (1 - h), tabulate=False).solve(tau)[0]
-    hi = build_stiffness(pf, "ltca", torque=TORQUE * (1 + h), tabulate=False).solve(tau)[0]
+    solve = eqx.filter_jit(lambda m, t: m.solve(t)[0])  # one compile for both torques
+    lo = solve(build_stiffness(pf, "ltca", torque=TORQUE * (1 - h), tabulate=False), tau)
+    hi = solve(build_stiffness(pf, "ltca", torque=TORQUE * (1 + h), tabulate=False), tau)
     w = float(pf.pair.transmitted_load(TORQUE))
     fd = 2 * h * w / (np.asarray(hi) - np.asarray(lo))
     total = np.asarray(evaluate(forms["tangent"], tau)).sum(-1)
     np.testing.assert_allclose(total[far], fd[far], rtol=1e-7)
     # the same loads at the static deflection: k_j (delta - g_j) = N_j
-    delta, loads = (np.asarray(x) for x in tangent.solve(tau))
+    delta, loads = (np.asarray(x) for x in eqx.filter_jit(type(tangent).solve)(tangent, tau))
     k = np.asarray(evaluate(tangent, tau))
-    g = np.asarray(tangent.pair_separation(tau))
+    g = np.asarray(evaluate(tangent, tau, True))
     np.testing.assert_allclose(k * (delta[:, None] - g), loads, rtol=0, atol=1e-9 * w)
     # tangent >= secant everywhere, equal where no pair sits behind a gap
     secant = np.asarray(evaluate(forms["secant"], tau)).sum(-1)
@@ -53,8 +55,9 @@ def test_quasi_static_dte_is_the_static_transmission_error(forms):
     tangent = forms["tangent"]
     for form, stiffness in forms.items():
         model = DTEModel(stiffness)
-        res = periodic_response(model, Operating(rpm(2.0), TORQUE, 0.0, 0.05), 256)
-        ste = np.asarray(tangent.source.static_transmission_error(np.asarray(res.phase)))
+        res = periodic_response(model, Operating(rpm(20.0), TORQUE, 0.0, 0.05), 128)
+        ste = np.asarray(eqx.filter_jit(type(tangent.source).static_transmission_error)(
+            tangent.source, np.asarray(res.phase)))
         np.testing.assert_allclose(np.asarray(res.dte), ste, rtol=2e-3, err_msg=form)
 
 

@@ -10,8 +10,8 @@ import pytest
 from scipy.optimize import minimize_scalar
 
 import gearjax
+from gearjax.design import make_pair
 from gearjax.errors import GearInputError, GeometryError
-from gearjax.geometry import make_pair
 from gearjax.stiffness import PotentialEnergy, compliance_terms, mean_stiffness
 from gearjax.stiffness.energy import (
     beam_compliances,

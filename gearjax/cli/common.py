@@ -57,8 +57,8 @@ def load(args):
     """The gear file of ``--preset``/``--pair``, with ``--tooth-elasticity`` applied."""
     import dataclasses
 
+    from ..design import tooth_elasticity
     from ..gearfile import load_pair, load_preset
-    from ..geometry import tooth_elasticity
 
     pair_file = load_preset(args.preset) if args.preset else load_pair(args.pair)
     choice = getattr(args, "tooth_elasticity", None)

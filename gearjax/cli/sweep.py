@@ -99,17 +99,12 @@ def run(args) -> None:
     if not args.preset and not args.pair:
         args.preset = "nasa-art"
     linear_mesh_for_laws(args)
+    explicit_contact = args.contact
     resolve_contact(args)
     n = integer("--samples-per-cycle", args.samples_per_cycle, 8, MAX_SAMPLES)
     speeds = _positive("--speed-rpm", args.speed_rpm, range_or_list("--speed-rpm",
                                                                     args.speed_rpm))
     pair_file = load(args)
-    if pair_file.errors:
-        raise GearInputError(
-            "pitch_errors/runout", ", ".join(sorted(pair_file.errors)),
-            "the gear file has tooth errors; sweeps solve one mesh cycle per point and do not "
-            "take them yet: run simulate per speed (the hunting-period steady state) or "
-            "gearjax.dynamics.hunting.hunting_response")
     law = friction_law(args, pair_file)
     mu_option, mu_text = friction_values(args, law, "0,0.1")
     mus = number_list(mu_option, mu_text)
@@ -135,6 +130,14 @@ def run(args) -> None:
         if not 1e3 <= mean <= 1e13:
             raise GearInputError("--mean-stiffness", args.mean_stiffness, "must lie in the "
                                  "physical range 1e3 ... 1e13 N/m")
+    if pair_file.errors:
+        from .sweep_hunting import run_hunting
+
+        files = run_hunting(args, pair_file, speeds, mus, zetas, torques, mean, n,
+                            explicit_contact, (lambda *a: None) if args.quiet else print)
+        for path in files:
+            print(path)
+        return
     default_study = args.torque is None
     settings = StudySettings(
         speed_rpm=speeds, mu=mus, damping_ratio=zetas, torque=torques,

@@ -19,13 +19,18 @@ Errors (all along the line of action, in the equation's ``N_j = k_j (delta - e_j
 * **Runout** (eccentricity ``r_e`` at phase ``psi``) of each gear moves every pair's flank by
   the same ``r_e sin(2 pi (n + tau) / z + psi)`` along the line of action: one cycle per
   revolution of that gear (``z`` mesh cycles), ``psi`` its phase at the start of cycle 0.
+* **A measured transmission error** (single-flank test) against the pinion angle over one
+  revolution, common to every pair like the runout: its harmonics of the pinion rotation up
+  to :data:`MAX_TE_ORDERS_PER_TOOTH` mesh orders (the table's trigonometric interpolant; its
+  mean, an arbitrary reference, is dropped).
 
 The equation stays linear with the same homogeneous part in every mesh cycle; the errors only
 add forcing. So the one-cycle map of cycle ``c`` is ``X_{c+1} = Phi X_c + c_0 + sum_b w_{b,c}
 d_b``: ``Phi`` and the nominal ``c_0`` from :mod:`gearjax.dynamics.periodic`, ``d_b`` the
 response over one cycle to a unit error of basis ``b`` (one per pair slot for the pitch errors,
-a cosine and a sine per gear for the runout), and ``w_{b,c}`` the cycle's error amplitudes. The
-periodic steady state over ``N`` cycles is the fixed point of the product of the ``N`` maps,
+a cosine and a sine per shaft order of each gear for the runout and the measured TE), and
+``w_{b,c}`` the cycle's error amplitudes. The periodic steady state over ``N`` cycles is the
+fixed point of the product of the ``N`` maps,
 ``X_0 = (I - Phi^N)^-1 sum_c Phi^(N-1-c) (c_0 + sum_b w_{b,c} d_b)``, as exact as the
 one-cycle solution (the same Magnus substeps), with the same Floquet multipliers.
 """
@@ -62,21 +67,69 @@ def hunting_period(pair: GearPair) -> int:
 
 
 class ToothErrors(eqx.Module):
-    """Pitch deviations and runout of both gears (m, rad; module docstring)."""
+    """Pitch deviations of both gears and the errors common to every pair as harmonics of each
+    gear's rotation (m; module docstring).
+
+    Attributes:
+        pinion_pitch, gear_pitch: single pitch deviations, one per tooth.
+        pinion_orders, gear_orders: ``(K, 2)`` amplitudes ``(a_k, b_k)`` of
+            ``a_k cos(2 pi k t / T) + b_k sin(2 pi k t / T)``, ``k = 1 .. K``, ``T`` that gear's
+            revolution (``z`` mesh cycles): the runout (``k = 1``) and a measured
+            transmission error.
+    """
 
     pinion_pitch: Float[Array, " z1"]
     gear_pitch: Float[Array, " z2"]
-    pinion_runout: Float[Array, ""]
-    pinion_runout_phase: Float[Array, ""]
-    gear_runout: Float[Array, ""]
-    gear_runout_phase: Float[Array, ""]
+    pinion_orders: Float[Array, "k1 2"]
+    gear_orders: Float[Array, "k2 2"]
+
+
+MAX_TE_ORDERS_PER_TOOTH = 6
+"""A transmission-error table keeps its harmonics up to this many mesh orders (``6 z_1``
+pinion orders); the dropped rest is reported by :func:`te_table_orders`."""
+
+
+def te_table_orders(pair: GearPair, angle, te) -> tuple[np.ndarray, float]:
+    """Pinion-order harmonics ``(K, 2)`` of a transmission-error table over one pinion
+    revolution, and the RMS of what is dropped (m): its mean and the harmonics above
+    :data:`MAX_TE_ORDERS_PER_TOOTH` mesh orders (and the Nyquist term).
+
+    Args:
+        angle: pinion angles (rad), equally spaced over one revolution from 0.
+        te: the transmission error along the line of action there (m), positive where the
+            flanks stand apart (as removed material).
+    """
+    angle, te = (np.asarray(x, dtype=float).ravel() for x in (angle, te))
+    n = angle.size
+    if n < 8 or te.size != n or not (np.all(np.isfinite(angle)) and np.all(np.isfinite(te))):
+        raise GearInputError("mesh.transmission_error", f"{n} rows",
+                             "needs at least 8 finite (angle, TE) rows over one revolution")
+    step = 2 * np.pi / n
+    if abs(angle[0]) > 1e-9 or np.max(np.abs(np.diff(angle) - step)) > 1e-6 * step:
+        raise GearInputError(
+            "mesh.transmission_error", f"angles {np.degrees(angle[0]):.6g} ... "
+            f"{np.degrees(angle[-1]):.6g} deg", f"must start at 0 and be equally spaced over one "
+            f"pinion revolution ({n} rows: every {360 / n:.6g} deg, the last {360 - 360 / n:.6g})")
+    if np.max(np.abs(te)) > 0.1 * float(pair.module):
+        raise GearInputError("mesh.transmission_error", f"max |TE| = {np.max(np.abs(te)):.3g} m",
+                             "must stay below 0.1 module")
+    c = np.fft.rfft(te) / n
+    k_max = min((n - 1) // 2, MAX_TE_ORDERS_PER_TOOTH * pair.pinion.teeth)
+    orders = np.stack([2 * c[1:k_max + 1].real, -2 * c[1:k_max + 1].imag], -1)
+    k = np.arange(1, k_max + 1)
+    kept = (orders[:, 0, None] * np.cos(np.outer(k, angle))
+            + orders[:, 1, None] * np.sin(np.outer(k, angle))).sum(0)
+    return orders, float(np.sqrt(np.mean((te - kept) ** 2)))
 
 
 def make_tooth_errors(pair: GearPair, pinion_pitch=None, gear_pitch=None, pinion_runout=0.0,
-                      pinion_runout_phase=0.0, gear_runout=0.0, gear_runout_phase=0.0
-                      ) -> ToothErrors:
+                      pinion_runout_phase=0.0, gear_runout=0.0, gear_runout_phase=0.0,
+                      transmission_error=None) -> ToothErrors:
     """Validated :class:`ToothErrors`: one pitch deviation per tooth (m, default none),
-    summing to zero over the revolution; runout amplitudes (m, >= 0) and phases (rad)."""
+    summing to zero over the revolution; runout amplitudes (m, >= 0) and phases (rad), the
+    runout ``r sin(2 pi c / z + psi)`` at ``c`` mesh cycles; optionally a measured
+    transmission error ``(pinion angle (rad), TE (m))`` over one pinion revolution
+    (:func:`te_table_orders`)."""
     pitch = []
     for label, values, z in (("pinion", pinion_pitch, pair.pinion.teeth),
                              ("gear", gear_pitch, pair.gear.teeth)):
@@ -102,9 +155,18 @@ def make_tooth_errors(pair: GearPair, pinion_pitch=None, gear_pitch=None, pinion
                        ("gear.runout_phase", gear_runout_phase)):
         if not math.isfinite(float(value)):
             raise GearInputError(key, value, "must be a finite angle")
-    return ToothErrors(pitch[0], pitch[1], jnp.asarray(float(pinion_runout)),
-                       jnp.asarray(float(pinion_runout_phase)), jnp.asarray(float(gear_runout)),
-                       jnp.asarray(float(gear_runout_phase)))
+    orders = []
+    for r, psi in ((pinion_runout, pinion_runout_phase), (gear_runout, gear_runout_phase)):
+        r, psi = float(r), float(psi)  # r sin(x + psi) = r sin(psi) cos(x) + r cos(psi) sin(x)
+        orders.append(np.array([[r * math.sin(psi), r * math.cos(psi)]]))
+    if transmission_error is not None:
+        table, _ = te_table_orders(pair, *transmission_error)
+        if table.shape[0]:
+            grown = np.zeros((max(1, table.shape[0]), 2))
+            grown[:1] = orders[0]
+            grown[:table.shape[0]] += table
+            orders[0] = grown
+    return ToothErrors(pitch[0], pitch[1], jnp.asarray(orders[0]), jnp.asarray(orders[1]))
 
 
 def pair_errors(pair: GearPair, errors: ToothErrors, n) -> Array:
@@ -115,14 +177,17 @@ def pair_errors(pair: GearPair, errors: ToothErrors, n) -> Array:
     return (f1 + f2) * jnp.cos(pair.pressure_angle)
 
 
-def runout_error(pair: GearPair, errors: ToothErrors, cycles) -> Array:
-    """Runout error along the line of action (m), common to every pair, at ``cycles`` mesh
-    cycles from the start (``n + tau``)."""
+def common_error(pair: GearPair, errors: ToothErrors, cycles) -> Array:
+    """The error every pair shares (m): runout and a measured transmission error, at
+    ``cycles`` mesh cycles from the start (``n + tau``)."""
     c = jnp.asarray(cycles)
-    return (errors.pinion_runout * jnp.sin(2 * jnp.pi * c / pair.pinion.teeth
-                                           + errors.pinion_runout_phase)
-            + errors.gear_runout * jnp.sin(2 * jnp.pi * c / pair.gear.teeth
-                                           + errors.gear_runout_phase))
+    out = jnp.zeros_like(c, dtype=float)
+    for orders, z in ((errors.pinion_orders, pair.pinion.teeth),
+                      (errors.gear_orders, pair.gear.teeth)):
+        k = jnp.arange(1, orders.shape[0] + 1)
+        x = 2 * jnp.pi * c[..., None] * k / z
+        out = out + jnp.sum(orders[:, 0] * jnp.cos(x) + orders[:, 1] * jnp.sin(x), -1)
+    return out
 
 
 class HuntingResponse(eqx.Module):
@@ -145,10 +210,10 @@ class HuntingResponse(eqx.Module):
     stable: Array
 
 
-def _basis_sums(model: DTEModel, coef: CycleCoefficients):
+def _basis_sums(model: DTEModel, coef: CycleCoefficients, orders: tuple[int, int]):
     """``(p0, p1, q0, q1)`` of a unit error of each basis (stacked on a leading axis): one per
-    pair slot (that slot's error, constant over the cycle), then ``cos(2 pi tau / z)`` and
-    ``sin(2 pi tau / z)`` of every pair for the pinion and the gear."""
+    pair slot (that slot's error, constant over the cycle), then ``cos(2 pi k tau / z)`` and
+    ``sin(2 pi k tau / z)`` of every pair for the pinion's and the gear's orders ``k``."""
     pair = model.pair
     t = slot_terms_at_gauss_points(model, coef.grid)
     kap, s = t["kappa"], t["s"]
@@ -157,11 +222,12 @@ def _basis_sums(model: DTEModel, coef: CycleCoefficients):
            for j in range(kap.shape[-1])]
     tau = coef.grid.gauss
     k_sum, sb_sum = kap.sum(-1), sb.sum(-1)
-    for z in (pair.pinion.teeth, pair.gear.teeth):
-        w = 2 * jnp.pi / z
-        for shape, slope in ((jnp.cos(w * tau), -w * jnp.sin(w * tau)),
-                             (jnp.sin(w * tau), w * jnp.cos(w * tau))):
-            out.append((shape * k_sum, shape * sb_sum, slope * k_sum, slope * sb_sum))
+    for z, n_orders in ((pair.pinion.teeth, orders[0]), (pair.gear.teeth, orders[1])):
+        for k in range(1, n_orders + 1):
+            w = 2 * jnp.pi * k / z
+            for shape, slope in ((jnp.cos(w * tau), -w * jnp.sin(w * tau)),
+                                 (jnp.sin(w * tau), w * jnp.cos(w * tau))):
+                out.append((shape * k_sum, shape * sb_sum, slope * k_sum, slope * sb_sum))
     return tuple(jnp.stack(x) for x in zip(*out, strict=True))
 
 
@@ -172,15 +238,18 @@ def basis_weights(model: DTEModel, errors: ToothErrors) -> Array:
     c = jnp.arange(n)
     slots = model.stiffness.slots
     cols = [pair_errors(pair, errors, c - j) for j in slots]
-    for amp, ph, z in ((errors.pinion_runout, errors.pinion_runout_phase, pair.pinion.teeth),
-                       (errors.gear_runout, errors.gear_runout_phase, pair.gear.teeth)):
-        a = 2 * jnp.pi * c / z + ph  # r sin(a + w tau) = r sin(a) cos(w tau) + r cos(a) sin(w tau)
-        cols += [amp * jnp.sin(a), amp * jnp.cos(a)]
+    for orders, z in ((errors.pinion_orders, pair.pinion.teeth),
+                      (errors.gear_orders, pair.gear.teeth)):
+        for k in range(orders.shape[0]):
+            big = 2 * jnp.pi * (k + 1) * c / z  # a cos(A + x) + b sin(A + x), split on x
+            a, b = orders[k, 0], orders[k, 1]
+            cols += [a * jnp.cos(big) + b * jnp.sin(big), -a * jnp.sin(big) + b * jnp.cos(big)]
     return jnp.stack(cols, -1)
 
 
 @eqx.filter_jit
-def _hunting(model: DTEModel, op: Operating, coef: CycleCoefficients, weights):
+def _hunting(model: DTEModel, op: Operating, coef: CycleCoefficients, weights,
+             errors_shape: tuple[int, int]):
     def maps_for(p0, p1, q0, q1):
         c = CycleCoefficients(coef.grid, coef.b0, coef.b1, p0, p1, q0, q1)
         c1, c2 = gauss_coefficients(model, op, c)
@@ -189,7 +258,8 @@ def _hunting(model: DTEModel, op: Operating, coef: CycleCoefficients, weights):
     nominal = maps_for(coef.p0, coef.p1, coef.q0, coef.q1)
     zero = jnp.zeros_like(coef.p0)
     free = maps_for(zero, zero, zero, zero)
-    basis = jax.vmap(maps_for)(*_basis_sums(model, coef)) - free  # (B, 6, M): forcing only
+    orders = (errors_shape[0], errors_shape[1])
+    basis = jax.vmap(maps_for)(*_basis_sums(model, coef, orders)) - free  # (B, 6, M)
     # the basis responses are per metre of error (the equation divides errors by x_s)
     aff = jnp.array([2, 5])
     forcing = nominal[aff] + jnp.einsum("cb,bkm->ckm", weights, basis[:, aff])
@@ -228,7 +298,8 @@ def hunting_response(model: DTEModel, op: Operating, errors: ToothErrors,
     grid = make_grid(model, op.speed, samples_per_cycle, substeps, op.mu, op.zeta)
     coef = coefficients_jit(model, grid)
     weights = basis_weights(model, errors)
-    states, lam = _hunting(model, op, coef, weights)
+    states, lam = _hunting(model, op, coef, weights,
+                           (errors.pinion_orders.shape[0], errors.gear_orders.shape[0]))
     states, lam = np.asarray(states), np.asarray(lam)
     rpm = float(op.speed) * 30 / math.pi
     if not (np.all(np.isfinite(states)) and np.all(np.isfinite(lam))):
@@ -271,10 +342,9 @@ def hunting_forces(model: DTEModel, op: Operating, errors: ToothErrors,
     t = model.slot_terms(tau)
     slots = jnp.asarray(model.stiffness.slots)
     tc = pair.mesh_period(op.speed)
-    rate_r = jax.jvp(lambda c: runout_error(pair, errors, c), (phase,),
-                     (jnp.ones_like(phase),))[1]
-    e = t["e"] + pair_errors(pair, errors, cycle[:, None] - slots) + runout_error(
-        pair, errors, phase)[:, None]
+    common, rate_r = jax.jvp(lambda c: common_error(pair, errors, c), (phase,),
+                             (jnp.ones_like(phase),))
+    e = t["e"] + pair_errors(pair, errors, cycle[:, None] - slots) + common[:, None]
     de = t["de"] + rate_r[:, None]
     k = t["k"]
     c = 2 * op.zeta * jnp.sqrt(pair.effective_mass / model.mean_stiffness) * k
