@@ -3,7 +3,8 @@
 The paper hands the dynamics ``k_j = N_j / eps_l`` (secant). Vibration about the loaded state
 sees ``dN_j / d delta`` (tangent) with the unloaded gaps as errors ``e_j``. Both from our LTCA
 at 2000 lbf in, unscaled (the paper's 4.56e6 lbf/in scaling is a secant mean); linear mesh,
-mu = 0.1, zeta = 0.05, 1000-15000 rpm in 20 rpm steps.
+mu = 0.1, zeta = 0.05, 1000-18000 rpm in 20 rpm steps (the order-1 resonance lies
+near 16200 rpm).
 
     python experiments/paper_gunda_singh_2003/tangent_vs_secant.py
 """
@@ -32,7 +33,7 @@ TORQUE = 2000 * 4.4482216152605 * 0.0254
 
 def main(out: Path = HERE, step: float = 20.0) -> dict:
     pf = gearjax.load_preset("nasa-art")
-    speeds = np.arange(1000.0, 15000.0 + step / 2, step)
+    speeds = np.arange(1000.0, 18000.0 + step / 2, step)
     tau = np.linspace(0.0, 1.0, 2048, endpoint=False)
     result, curves = {}, {}
     for form in ("secant", "tangent"):
@@ -42,12 +43,15 @@ def main(out: Path = HERE, step: float = 20.0) -> dict:
                    progress=False)
         ptp = np.asarray(ds["dte_ptp_m"]).ravel()
         curves[form] = (total, ptp)
-        peak = int(np.argmax(np.where(speeds > 10000, ptp, 0)))
+        peak = int(np.argmax(np.where(speeds > 12000, ptp, 0)))
+        peak2 = int(np.argmax(np.where((speeds > 7000) & (speeds < 10000), ptp, 0)))
         result[form] = {"mean_stiffness_n_per_m": float(mean_stiffness(k)),
                         "min_total_n_per_m": float(total.min()),
                         "max_total_n_per_m": float(total.max()),
                         "order1_peak_rpm": float(speeds[peak]),
                         "order1_peak_dte_ptp_m": float(ptp[peak]),
+                        "order2_peak_rpm": float(speeds[peak2]),
+                        "order2_peak_dte_ptp_m": float(ptp[peak2]),
                         "dte_ptp_at_4000_rpm_m": float(ptp[np.argmin(abs(speeds - 4000))])}
     ratio = curves["tangent"][0] / curves["secant"][0]
     result["tangent_over_secant_total"] = {"mean": float(ratio.mean()),
