@@ -91,7 +91,7 @@ pinion orders); the dropped rest is reported by :func:`te_table_orders`."""
 
 def te_table_orders(pair: GearPair, angle, te) -> tuple[np.ndarray, float]:
     """Pinion-order harmonics ``(K, 2)`` of a transmission-error table over one pinion
-    revolution, and the RMS of what is dropped (m): its mean and the harmonics above
+    revolution, and the RMS of what is dropped besides the mean (m): the harmonics above
     :data:`MAX_TE_ORDERS_PER_TOOTH` mesh orders (and the Nyquist term).
 
     Args:
@@ -119,7 +119,7 @@ def te_table_orders(pair: GearPair, angle, te) -> tuple[np.ndarray, float]:
     k = np.arange(1, k_max + 1)
     kept = (orders[:, 0, None] * np.cos(np.outer(k, angle))
             + orders[:, 1, None] * np.sin(np.outer(k, angle))).sum(0)
-    return orders, float(np.sqrt(np.mean((te - kept) ** 2)))
+    return orders, float(np.sqrt(np.mean((te - te.mean() - kept) ** 2)))
 
 
 def make_tooth_errors(pair: GearPair, pinion_pitch=None, gear_pitch=None, pinion_runout=0.0,
@@ -160,7 +160,14 @@ def make_tooth_errors(pair: GearPair, pinion_pitch=None, gear_pitch=None, pinion
         r, psi = float(r), float(psi)  # r sin(x + psi) = r sin(psi) cos(x) + r cos(psi) sin(x)
         orders.append(np.array([[r * math.sin(psi), r * math.cos(psi)]]))
     if transmission_error is not None:
-        table, _ = te_table_orders(pair, *transmission_error)
+        table, dropped = te_table_orders(pair, *transmission_error)
+        spread = float(np.std(np.asarray(transmission_error[1], dtype=float)))
+        if dropped > 0.01 * spread:
+            import warnings
+
+            warnings.warn(f"mesh.transmission_error: the harmonics above "
+                          f"{MAX_TE_ORDERS_PER_TOOTH} mesh orders are dropped, {dropped:.3g} m "
+                          f"RMS of the table's {spread:.3g} m", stacklevel=2)
         if table.shape[0]:
             grown = np.zeros((max(1, table.shape[0]), 2))
             grown[:1] = orders[0]
