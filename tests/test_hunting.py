@@ -122,6 +122,12 @@ def test_pitch_errors_must_close_the_circle():
         make_tooth_errors(pair, transmission_error=(angles ** 1.01, np.zeros(36)))
     with pytest.raises(GearInputError, match="mesh.transmission_error.*at least 8"):
         make_tooth_errors(pair, transmission_error=(angles[:4], np.zeros(4)))
+    fine = np.arange(3600) * 2 * np.pi / 3600  # 200th pinion order: above 6 mesh orders
+    with pytest.warns(UserWarning, match="transmission_error.*dropped"):
+        e = make_tooth_errors(pair, transmission_error=(fine, 1e-6 * np.sin(fine)
+                                                         + 1e-7 * np.sin(200 * fine)))
+    assert e.pinion_orders.shape == (6 * 25, 2)
+    np.testing.assert_allclose(np.asarray(e.pinion_orders)[0], [0.0, 1e-6], atol=1e-15)
     # deviations that sum to zero leave every tooth back in place after a revolution
     g = np.random.default_rng(0).normal(0, 1e-6, 25)
     e = make_tooth_errors(pair, pinion_pitch=g - g.mean())
