@@ -21,6 +21,7 @@ def run_hunting(args, pair_file, speeds, mus, zetas, torques, mean, n, explicit_
 
     from ..dynamics import DTEModel
     from ..friction import Coulomb
+    from ..stiffness.factory import model_name
     from ..sweep import netcdf_bytes
     from ..sweep_hunting import hunting_sweep
     from ..writing import OutputFolder
@@ -52,7 +53,8 @@ def run_hunting(args, pair_file, speeds, mus, zetas, torques, mean, n, explicit_
                        progress=not args.quiet)
     with OutputFolder(args.out) as folder:
         folder.add("sweep_hunting.nc", netcdf_bytes(ds))
-        folder.add("hunting_orders.png", _figure(ds, pair_file.pair.name))
+        folder.add("hunting_orders.png", _figure(ds, pair_file.pair.name,
+                                                 model_name(stiffness)))
         files = folder.publish()
     unstable = int((ds["stable"] == 0).sum())
     log(f"points: {ds['dte_ptp_m'].size}, unstable: {unstable}, teeth separate: "
@@ -61,7 +63,8 @@ def run_hunting(args, pair_file, speeds, mus, zetas, torques, mean, n, explicit_
     return files
 
 
-def _figure(ds, name: str) -> bytes:
+def _figure(ds, name: str, stiffness: str) -> bytes:
+    """Peak-to-peak, first shaft orders and larger first-order sidebands against speed."""
     import io
 
     import matplotlib.pyplot as plt
@@ -76,10 +79,10 @@ def _figure(ds, name: str) -> bytes:
                              * 1e6, style, label=f"{gear} shaft order 1, mu = {mu:g}")
             axes[2].semilogy(p.speed_rpm, p[f"{gear}_sideband_m"].sel(mesh_order=1).max("side")
                              * 1e6, style, label=f"{gear}: mesh order 1 -+ 1/z, mu = {mu:g}")
-    axes[0].set(ylabel="peak-to-peak DTE (um)",
-                title=f"{name}: over the hunting period ({ds.attrs['hunting_period_cycles']} "
-                f"mesh cycles), torque {float(ds.torque[0]):.4g} N m, zeta = "
-                f"{float(ds.damping_ratio[0]):g}")
+    axes[0].set_ylabel("peak-to-peak DTE (um)")
+    axes[0].set_title(f"{name}: over the hunting period ({ds.attrs['hunting_period_cycles']} "
+                      f"mesh cycles), torque {float(ds.torque[0]):.4g} N m, zeta = "
+                      f"{float(ds.damping_ratio[0]):g}, {stiffness} stiffness", fontsize=9)
     axes[1].set(ylabel="amplitude (um)")
     axes[2].set(ylabel="larger sideband (um)", xlabel="pinion speed (rpm)")
     for ax in axes:
