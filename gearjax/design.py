@@ -114,7 +114,7 @@ def make_pair(
         center_distance=jnp.asarray(float(center_distance)),
         youngs_modulus=jnp.asarray(float(youngs_modulus)),
         poisson_ratio=jnp.asarray(float(poisson_ratio)), name=name,
-        tooth_elasticity=_elasticity(tooth_elasticity, gears, module),
+        tooth_elasticity=resolve_elasticity(tooth_elasticity, gears, module),
     )
     return pair.check()
 
@@ -132,7 +132,9 @@ def tooth_elasticity(face_width: float, module: float) -> str:
     return "plane-strain" if face_width >= PLANE_STRAIN_FACE_MODULES * module else "plane-stress"
 
 
-def _elasticity(choice: str, gears, module: float) -> str:
+def resolve_elasticity(choice: str, gears, module: float) -> str:
+    """``plane-strain`` or ``plane-stress`` for ``choice`` (``auto``: by the narrower face of
+    ``gears``, :func:`tooth_elasticity`)."""
     if choice not in ELASTICITY:
         raise GearInputError("material.tooth_elasticity", choice,
                              f"must be one of {', '.join(ELASTICITY)}")

@@ -19,7 +19,7 @@ import jax.numpy as jnp
 import numpy as np
 import xarray as xr
 
-from .dynamics.hunting import ToothErrors, _hunting, basis_weights, hunting_period
+from .dynamics.hunting import ToothErrors, hunting_period, hunting_states, line_amplitudes
 from .dynamics.model import DTEModel, Operating, require_coulomb
 from .dynamics.periodic import coefficients_jit, make_grid
 from .sweep import grid_values
@@ -32,8 +32,7 @@ SIDEBAND_MESH_ORDERS = 3
 
 def _spectrum_lines(xi, n_cycles: int, z1: int, z2: int, orders: int):
     """Amplitudes (normalised) at the mesh orders, shaft orders and sidebands of one record."""
-    c = jnp.fft.rfft(xi.reshape(-1)) / xi.size
-    amp = 2 * jnp.abs(c)
+    amp = line_amplitudes(xi)
     mesh = amp[n_cycles * jnp.arange(1, orders + 1)]
     shaft = [amp[(n_cycles // z) * jnp.arange(1, SHAFT_ORDERS + 1)] for z in (z1, z2)]
     side = []
@@ -44,12 +43,12 @@ def _spectrum_lines(xi, n_cycles: int, z1: int, z2: int, orders: int):
 
 
 @eqx.filter_jit
-def _batch(model, coef, weights, shape, speed, torque, mu, zeta, orders: int):
+def _batch(model, coef, errors, speed, torque, mu, zeta, orders: int):
     def one(s, t, m, z):
         op = Operating(s, t, m, z)
-        states, lam = _hunting(model, op, coef, weights, shape)
+        states, lam = hunting_states(model, op, coef, errors)
         xi = states[:, 0]
-        lines = _spectrum_lines(xi, weights.shape[0], model.pair.pinion.teeth,
+        lines = _spectrum_lines(xi, xi.shape[0], model.pair.pinion.teeth,
                                 model.pair.gear.teeth, orders)
         return (jnp.ptp(xi), jnp.mean(xi), jnp.sqrt(jnp.mean(xi**2)), jnp.min(xi),
                 jnp.max(jnp.abs(lam)), *lines)
@@ -73,8 +72,6 @@ def hunting_sweep(model: DTEModel, errors: ToothErrors, speed_rpm: Sequence[floa
     orders = max(1, min(orders, samples_per_cycle // 2 - 1))
     grid = make_grid(model, speeds * math.pi / 30, samples_per_cycle, None, mus, zetas)
     coef = coefficients_jit(model, grid)
-    weights = basis_weights(model, errors)
-    shape = (errors.pinion_orders.shape[0], errors.gear_orders.shape[0])
     axes = np.meshgrid(torques, zetas, mus, speeds, indexing="ij")
     flat = [a.ravel() for a in axes]
     total = flat[0].size
@@ -89,7 +86,7 @@ def hunting_sweep(model: DTEModel, errors: ToothErrors, speed_rpm: Sequence[floa
         idx = np.arange(start, min(start + chunk, total))
         idx = np.concatenate([idx, np.full(chunk - idx.size, idx[-1])])  # one shape: one compile
         t, z, m, s = (jnp.asarray(a[idx]) for a in flat)
-        out = _batch(model, coef, weights, shape, s * math.pi / 30, t, m, z, orders)
+        out = _batch(model, coef, errors, s * math.pi / 30, t, m, z, orders)
         results.append([np.asarray(o)[: min(chunk, total - start)] for o in out])
         if bar is not None:
             bar.update(min(chunk, total - start))

@@ -197,6 +197,15 @@ def test_gear_file_errors_and_the_cli(tmp_path, capsys):
     assert main(["sweep", "--pair", str(path), "--contact", "nonlinear", "--torque", "200",
                  "--out", str(tmp_path / "sw2")]) == 2
     assert "tooth errors" in capsys.readouterr().err
+    # a TE table without its columns: one line on stderr, exit 2, nothing written
+    (tmp_path / "te_bad.csv").write_text("angle,te\n0,0\n")
+    bad_te = {**data, "mesh": {**data["mesh"], "transmission_error": "te_bad.csv"}}
+    bad_path = write_pair(tmp_path, bad_te, "bad_te.toml")
+    assert main(["sweep", "--pair", str(bad_path), "--torque", "200", "--out",
+                 str(tmp_path / "sw3")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "pinion_angle_deg,te_m" in err and "Traceback" not in err
+    assert not (tmp_path / "sw3").exists()
     bad = {**data, "pinion": {**data["pinion"], "pitch_errors": ["1 um"] * 25}}
     with pytest.raises(GearInputError, match="pinion.pitch_errors.*sum to zero"):
         gearjax.load_pair(write_pair(tmp_path, bad, "bad.toml"))

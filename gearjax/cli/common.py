@@ -57,16 +57,14 @@ def load(args):
     """The gear file of ``--preset``/``--pair``, with ``--tooth-elasticity`` applied."""
     import dataclasses
 
-    from ..design import tooth_elasticity
+    from ..design import resolve_elasticity
     from ..gearfile import load_pair, load_preset
 
     pair_file = load_preset(args.preset) if args.preset else load_pair(args.pair)
     choice = getattr(args, "tooth_elasticity", None)
     if choice is not None:
         pair = pair_file.pair
-        if choice == "auto":
-            width = min(float(pair.pinion.face_width), float(pair.gear.face_width))
-            choice = tooth_elasticity(width, float(pair.module))
+        choice = resolve_elasticity(choice, (pair.pinion, pair.gear), float(pair.module))
         pair_file = dataclasses.replace(pair_file, pair=dataclasses.replace(
             pair, tooth_elasticity=choice))
     return pair_file

@@ -11,17 +11,14 @@ from __future__ import annotations
 import sys
 
 from ..errors import GearInputError
-from .common import build_stiffness
 
 
 def run_hunting(args, pair_file, speeds, mus, zetas, torques, mean, n, explicit_contact,
                 log) -> list[str]:
     """The hunting-period sweep; returns the files written."""
-    import argparse
-
     from ..dynamics import DTEModel
     from ..friction import Coulomb
-    from ..stiffness.factory import model_name
+    from ..stiffness.factory import build_stiffness, model_name
     from ..sweep import netcdf_bytes
     from ..sweep_hunting import hunting_sweep
     from ..writing import OutputFolder
@@ -41,12 +38,8 @@ def run_hunting(args, pair_file, speeds, mus, zetas, torques, mean, n, explicit_
                              "depends on the load); run one sweep per torque")
     print("gearjax: note: the gear file has tooth errors: each point is the steady state over "
           "the hunting period (linear mesh)", file=sys.stderr)
-    ns = argparse.Namespace(**{**vars(args), "mean_stiffness": None})
-    stiffness = build_stiffness(ns, pair_file, torques[0])
-    if mean is not None:
-        from ..stiffness import scale_to_mean
-
-        stiffness = scale_to_mean(stiffness, mean)
+    stiffness = build_stiffness(pair_file, args.model, table=args.table, torque=torques[0],
+                                mean=mean, form=args.stiffness_form)
     model = DTEModel(stiffness, friction_on_elastic_only=args.friction_on_elastic_only,
                      friction=Coulomb())
     ds = hunting_sweep(model, errors, speeds, mus, zetas, torques, samples_per_cycle=n,

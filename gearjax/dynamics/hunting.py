@@ -55,6 +55,7 @@ from .periodic import (
     cycle_map,
     gauss_coefficients,
     make_grid,
+    multipliers_2x2,
     slot_terms_at_gauss_points,
     substep_maps,
 )
@@ -168,11 +169,7 @@ def make_tooth_errors(pair: GearPair, pinion_pitch=None, gear_pitch=None, pinion
             warnings.warn(f"mesh.transmission_error: the harmonics above "
                           f"{MAX_TE_ORDERS_PER_TOOTH} mesh orders are dropped, {dropped:.3g} m "
                           f"RMS of the table's {spread:.3g} m", stacklevel=2)
-        if table.shape[0]:
-            grown = np.zeros((max(1, table.shape[0]), 2))
-            grown[:1] = orders[0]
-            grown[:table.shape[0]] += table
-            orders[0] = grown
+        orders[0] = table + np.pad(orders[0], ((0, table.shape[0] - 1), (0, 0)))
     return ToothErrors(pitch[0], pitch[1], jnp.asarray(orders[0]), jnp.asarray(orders[1]))
 
 
@@ -255,8 +252,12 @@ def basis_weights(model: DTEModel, errors: ToothErrors) -> Array:
 
 
 @eqx.filter_jit
-def _hunting(model: DTEModel, op: Operating, coef: CycleCoefficients, weights,
-             errors_shape: tuple[int, int]):
+def hunting_states(model: DTEModel, op: Operating, coef: CycleCoefficients,
+                   errors: ToothErrors):
+    """Normalised states ``(xi, xi')`` at every sample of the hunting period (``N x 2 x M``)
+    and the Floquet multipliers of one cycle, for one operating point; jittable."""
+    weights = basis_weights(model, errors)
+
     def maps_for(p0, p1, q0, q1):
         c = CycleCoefficients(coef.grid, coef.b0, coef.b1, p0, p1, q0, q1)
         c1, c2 = gauss_coefficients(model, op, c)
@@ -265,7 +266,7 @@ def _hunting(model: DTEModel, op: Operating, coef: CycleCoefficients, weights,
     nominal = maps_for(coef.p0, coef.p1, coef.q0, coef.q1)
     zero = jnp.zeros_like(coef.p0)
     free = maps_for(zero, zero, zero, zero)
-    orders = (errors_shape[0], errors_shape[1])
+    orders = (errors.pinion_orders.shape[0], errors.gear_orders.shape[0])
     basis = jax.vmap(maps_for)(*_basis_sums(model, coef, orders)) - free  # (B, 6, M)
     # the basis responses are per metre of error (the equation divides errors by x_s)
     aff = jnp.array([2, 5])
@@ -282,11 +283,7 @@ def _hunting(model: DTEModel, op: Operating, coef: CycleCoefficients, weights,
     hom = nominal[jnp.array([0, 1, 3, 4])].reshape(2, 2, -1)  # (2, 2, M)
     ends = jnp.einsum("ijm,cj->cim", hom, starts) + forcing  # state at (k + 1) / M, (N, 2, M)
     states = jnp.concatenate([starts[:, :, None], ends[:, :, :-1]], -1)  # at k / M
-    half_tr = 0.5 * (phi[0, 0] + phi[1, 1])
-    det = phi[0, 0] * phi[1, 1] - phi[0, 1] * phi[1, 0]
-    disc = jnp.sqrt((half_tr**2 - det).astype(complex))
-    lam = jnp.stack([half_tr + disc, half_tr - disc])
-    return states, lam
+    return states, multipliers_2x2(phi[0, 0], phi[0, 1], phi[1, 0], phi[1, 1])
 
 
 def hunting_response(model: DTEModel, op: Operating, errors: ToothErrors,
@@ -304,9 +301,7 @@ def hunting_response(model: DTEModel, op: Operating, errors: ToothErrors,
     require_coulomb(model, "the hunting-period steady state")
     grid = make_grid(model, op.speed, samples_per_cycle, substeps, op.mu, op.zeta)
     coef = coefficients_jit(model, grid)
-    weights = basis_weights(model, errors)
-    states, lam = _hunting(model, op, coef, weights,
-                           (errors.pinion_orders.shape[0], errors.gear_orders.shape[0]))
+    states, lam = hunting_states(model, op, coef, errors)
     states, lam = np.asarray(states), np.asarray(lam)
     rpm = float(op.speed) * 30 / math.pi
     if not (np.all(np.isfinite(states)) and np.all(np.isfinite(lam))):
@@ -330,11 +325,16 @@ def spectrum(res: HuntingResponse) -> tuple[np.ndarray, np.ndarray]:
     """``(orders, amplitude)``: the one-sided amplitude spectrum of the DTE over the hunting
     period, ``A`` of ``A cos(2 pi order tau + p)``, at mesh orders ``k / N`` (``k = 0`` the
     mean). Pinion shaft orders are multiples of ``1 / z_1``, the gear's of ``1 / z_2``."""
-    x = np.asarray(res.dte)
-    c = np.fft.rfft(x) / x.size
-    amp = 2 * np.abs(c)
-    amp[0] /= 2
-    return np.arange(c.size) / res.cycles, amp
+    amp = np.asarray(line_amplitudes(res.dte))
+    return np.arange(amp.size) / res.cycles, amp
+
+
+def line_amplitudes(x) -> Array:
+    """One-sided amplitudes ``A_k`` of ``A_k cos(2 pi k t / T + p_k)`` of a record ``x`` over
+    one period ``T`` (``A_0`` the mean); jittable."""
+    x = jnp.ravel(jnp.asarray(x))
+    amp = 2 * jnp.abs(jnp.fft.rfft(x)) / x.size
+    return amp.at[0].divide(2)
 
 
 def hunting_forces(model: DTEModel, op: Operating, errors: ToothErrors,

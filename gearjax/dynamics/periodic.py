@@ -211,6 +211,14 @@ def cycle_map(steps, every_substep: bool = False):
     return maps
 
 
+def multipliers_2x2(f11, f12, f21, f22):
+    """Eigenvalues (complex, stacked) of the 2x2 one-cycle map ``[[f11, f12], [f21, f22]]``:
+    the Floquet multipliers."""
+    half_tr = 0.5 * (f11 + f22)
+    disc = jnp.sqrt((half_tr**2 - (f11 * f22 - f12 * f21)).astype(complex))
+    return jnp.stack([half_tr + disc, half_tr - disc])
+
+
 def _steady_from_maps(maps, damping_integral):
     p11, p12, p13, p21, p22, p23 = maps
     f11, f12, f13, f21, f22, f23 = (m[-1] for m in maps)  # the full-cycle map Phi, c
@@ -223,9 +231,7 @@ def _steady_from_maps(maps, damping_integral):
     dxi = p21 * x0 + p22 * v0 + p23
     xi = jnp.concatenate([x0[None], xi[:-1]])
     dxi = jnp.concatenate([v0[None], dxi[:-1]])
-    half_tr = 0.5 * (f11 + f22)
-    disc = jnp.sqrt((half_tr**2 - det_phi).astype(complex))
-    lam = jnp.stack([half_tr + disc, half_tr - disc])
+    lam = multipliers_2x2(f11, f12, f21, f22)
     stable = jnp.max(jnp.abs(lam)) <= 1 + _STABLE_TOL  # False for NaN: see solver_failed
     return SteadyState(xi=xi, dxi=dxi, multipliers=lam, stable=stable, det_phi=det_phi,
                        det_expected=jnp.exp(-damping_integral))
