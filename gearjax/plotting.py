@@ -278,6 +278,10 @@ def _title(ds, what):
         parts.append(f"b = {ds.attrs['backlash_m'] * 1e6:.4g} um")
     if "stiffness_model" in ds.attrs:
         parts.append(f"{ds.attrs['stiffness_model']} stiffness")
+    kb = ds.coords.get("bearing_stiffness_n_per_m")
+    if kb is not None and np.ndim(kb.values) == 0:
+        parts.append("rigid bearings" if np.isinf(kb.values) else
+                     f"bearings {float(kb.values):.3g} N/m")
     law = ds.attrs.get("friction_law", "Coulomb")
     if law.startswith("Coulomb") and not law.startswith("Coulomb, mu N_j, direction sgn"):
         parts.append("smooth friction reversal")
@@ -353,3 +357,28 @@ def free_flight_map(ds, ax=None):
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
     return ax
+
+
+def bearing_stiffness_curves(ds, mu=None):
+    """Six-DOF sweep over bearing stiffness: peak-to-peak DTE and pinion bearing forces
+    (LOA, OLOA) against speed, one line per stiffness, at ``mu`` (default the largest)."""
+    mu = float(np.max(ds.mu)) if mu is None else mu
+    fig, axes = plt.subplots(3, 1, figsize=(7, 8), sharex=True, layout="constrained")
+    panels = (("dte_ptp_m", 1e6, "peak-to-peak DTE (um)"),
+              ("pinion_bearing_loa_ptp_n", 1e-3, "pinion LOA bearing force p-p (kN)"),
+              ("pinion_bearing_oloa_ptp_n", 1e-3, "pinion OLOA bearing force p-p (kN)"))
+    for ax, (var, scale, label) in zip(axes, panels, strict=True):
+        for k in np.atleast_1d(ds.bearing_stiffness_n_per_m.values):
+            sel = ds.sel(bearing_stiffness_n_per_m=k, mu=mu)
+            ax.plot(sel.speed_rpm, sel[var] * scale,
+                    label="rigid" if np.isinf(k) else f"{k:.3g} N/m")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8, title="bearing stiffness", title_fontsize=8)
+    axes[-1].set_xlabel("pinion speed (rpm)")
+    import textwrap
+
+    axes[0].set_title(textwrap.fill(_title(ds, f"six-DOF pair against bearing stiffness, "
+                                           f"{_mu(ds, mu)}"), 95), fontsize=9)
+    _mark_contact_loss(axes[0], ds, mu)
+    return fig

@@ -44,7 +44,8 @@ class StudySettings:
     backlash: float | None = None  # along the line of action (m); None: from the gear file
     back_side_phase: float | None = None
     direction: str = "both"
-    bearings: object = None  # six-DOF Bearings (--dof 6); None: the single-DOF model
+    bearings: object = None  # six-DOF Bearings (--dof 6), or a list of (stiffness, Bearings)
+    # cases for a sweep over bearing stiffness; None: the single-DOF model
     friction: object = None  # a gearjax.friction law (mu then scales it); None: Coulomb
 
 
@@ -100,20 +101,29 @@ def _compute(pair_file: PairFile, s: StudySettings, progress, log) -> dict:
                              direction=s.direction, samples_per_cycle=s.samples_per_cycle,
                              progress=progress)
     else:
-        if s.bearings is not None:
-            freqs = np.asarray(s.bearings.natural_frequencies())
-            log("six-DOF pair: bearing frequencies sqrt(k/m) LOA "
+        cases = s.bearings if isinstance(s.bearings, list | tuple) else [(None, s.bearings)]
+        for k, b in cases if s.bearings is not None else ():
+            freqs = np.asarray(b.natural_frequencies())
+            shown = "" if k is None else f" at {k:.4g} N/m"
+            log(f"six-DOF pair{shown}: bearing frequencies sqrt(k/m) LOA "
                 f"{freqs[0, 0]:.4g} / {freqs[0, 1]:.4g} Hz, OLOA {freqs[1, 0]:.4g} / "
                 f"{freqs[1, 1]:.4g} Hz (pinion / gear)")
-        ds = sweep(build, s.speed_rpm, s.mu, s.damping_ratio, s.torque,
-                   samples_per_cycle=s.samples_per_cycle, progress=progress,
-                   bearings=s.bearings)
+        if len(cases) > 1:
+            from .sweep_six_dof import bearing_sweep
+
+            ds = bearing_sweep(build, cases, s.speed_rpm, s.mu, s.damping_ratio, s.torque,
+                               samples_per_cycle=s.samples_per_cycle, progress=progress)
+        else:
+            ds = sweep(build, s.speed_rpm, s.mu, s.damping_ratio, s.torque,
+                       samples_per_cycle=s.samples_per_cycle, progress=progress,
+                       bearings=cases[0][1])
     results = {"sweep": ds, "build": build}
     if s.torque_study and s.torque_study_rpm is not None:
+        first = s.bearings[0][1] if isinstance(s.bearings, list | tuple) else s.bearings
         log(f"torque study: {len(s.torque_study)} torques at {s.torque_study_rpm:g} rpm")
         results["torque_study"] = sweep(build, [s.torque_study_rpm], s.mu, s.damping_ratio[:1],
                                         s.torque_study, samples_per_cycle=s.samples_per_cycle,
-                                        progress=False, bearings=s.bearings)
+                                        progress=False, bearings=first)
     return results
 
 
@@ -132,6 +142,12 @@ def write_figures(results: dict, model: DTEModel, folder: OutputFolder) -> list[
 
     def save_fig(ax, name):
         files.append(folder.add_figure(name, ax.figure))
+
+    if "bearing_stiffness_n_per_m" in ds.dims:  # every case on one figure, the rest the first
+        one = ds.isel(torque_n_m=0) if "torque_n_m" in ds.dims else ds
+        files.append(folder.add_figure("bearing_stiffness.png",
+                                       plotting.bearing_stiffness_curves(one)))
+        ds = ds.isel(bearing_stiffness_n_per_m=0)
 
     # every torque on the line plots; the maps show the first torque (their titles say which)
     save_fig(plotting.ptp_vs_speed(ds), "ptp_vs_speed.png")

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
+from typing import NamedTuple
 
 import equinox as eqx
 import jax
@@ -52,40 +53,6 @@ def _batch(model: DTEModel, coef, loss, speed, torque, mu, zeta, orders: int):
         "mesh_power_loss_w": power,
         "efficiency": efficiency(model, Operating(speed, torque, mu, zeta), power),
     }
-
-
-@eqx.filter_jit
-def _batch6_jit(model, coef, speed, torque, mu, zeta, orders: int):
-    from .dynamics import six_dof
-
-    op = Operating(speed, torque, mu, zeta)
-    ss = six_dof.steady_state(model, op, coef)
-    hist = six_dof.responses(model, op, coef, ss.x)
-    out = {"phi": ss.phi, "dte_m": hist["dte_m"], "torsional_te_m": hist["torsional_te_m"],
-           "order_amplitude_m": order_amplitudes(hist["dte_m"], orders),
-           "mesh_power_loss_w": hist["mesh_power_loss_w"]}
-    for name in six_dof.FORCES:
-        out[f"{name}_n"] = hist[f"{name}_n"]
-        out[f"{name}_order_amplitude_n"] = order_amplitudes(hist[f"{name}_n"], orders)
-    out["efficiency"] = efficiency(model.mesh, op, hist["mesh_power_loss_w"])
-    return out
-
-
-def _batch6(model, coef, speed, torque, mu, zeta, orders: int):
-    """The six-DOF steady states of a chunk: DTE, forces, their orders, loss, stability (the
-    multipliers on the host: :func:`~gearjax.dynamics.six_dof.floquet`)."""
-    from .dynamics import six_dof
-
-    out = {k: np.asarray(v) for k, v in
-           _batch6_jit(model, coef, speed, torque, mu, zeta, orders).items()}
-    lam, stable = six_dof.floquet(out.pop("phi"))
-    out["floquet_multiplier_abs"] = np.abs(lam)
-    out["stable"] = stable
-    for key, val in out.items():
-        if key not in ("floquet_multiplier_abs", "stable"):
-            mask = stable.reshape(stable.shape + (1,) * (val.ndim - 1))
-            out[key] = np.where(mask, val, np.nan)
-    return out
 
 
 _loss_jit = eqx.filter_jit(loss_coefficients)
@@ -162,49 +129,73 @@ def sweep(
     mesh = Mesh(np.array(devices), ("points",))
     sharding = NamedSharding(mesh, PartitionSpec("points"))
     omega = speeds * 2 * np.pi / 60
-    z_g, m_g, s_g = np.meshgrid(zetas, mus, omega, indexing="ij")
-    n_points = s_g.size
-    chunk = min(chunk_size, n_points)
-    chunk = int(math.ceil(chunk / len(devices)) * len(devices))
-    n_chunks = int(math.ceil(n_points / chunk))
-    shape = (zetas.size, mus.size, speeds.size)
     out: dict[str, list[np.ndarray]] = {}
-    bar = _progress(progress and n_chunks * torques.size > 1, n_chunks * torques.size)
+    bar = None
     try:
         models = []
         for t in torques:
             m = model(float(t)) if callable(model) and not isinstance(model, DTEModel) else model
             models.append(m)
-            if bearings is None:
-                grid = make_grid(m, omega, samples_per_cycle, substeps, mus, zetas)
-                coef = coefficients_jit(m, grid)
-                loss = _loss_jit(m, coef)
-            else:
-                from .dynamics import six_dof
-
-                m6 = six_dof.SixDOFModel(m, bearings)
-                grid = six_dof.make_grid(m6, omega, samples_per_cycle, substeps, mus, zetas)
-                coef = six_dof.coefficients_jit(m6, grid)
+            groups = _groups(m, omega, samples_per_cycle, substeps, mus, zetas, bearings)
+            plan = [_chunks(zetas.size * mus.size * (g.speeds.stop - g.speeds.start),
+                            chunk_size, len(devices)) for g in groups]
+            if bar is None:  # (a load-dependent stiffness may group another torque otherwise)
+                total = sum(n for n, _ in plan) * torques.size
+                bar = _progress(progress and total > 1, total)
             per_torque: dict[str, list[np.ndarray]] = {}
-            for c in range(n_chunks):
-                sl = slice(c * chunk, (c + 1) * chunk)
-                cols = [a.ravel()[sl] for a in (s_g, m_g, z_g)]
-                pad = chunk - cols[0].size
-                cols = [np.concatenate([a, np.full(pad, a[-1])]) for a in cols]
-                sp, mu_c, ze = (_sharded(a, sharding) for a in cols)
-                tq = _sharded(np.full(chunk, t), sharding)
-                res = (_batch(m, coef, loss, sp, tq, mu_c, ze, orders) if bearings is None
-                       else _batch6(m6, coef, sp, tq, mu_c, ze, orders))
-                for key, val in res.items():
-                    per_torque.setdefault(key, []).append(np.asarray(val)[:chunk - pad])
-                bar.update(1)
+            for group, (n_chunks, chunk) in zip(groups, plan, strict=True):
+                z_g, m_g, s_g = np.meshgrid(zetas, mus, omega[group.speeds], indexing="ij")
+                per_group: dict[str, list[np.ndarray]] = {}
+                for c in range(n_chunks):
+                    sl = slice(c * chunk, (c + 1) * chunk)
+                    cols = [a.ravel()[sl] for a in (s_g, m_g, z_g)]
+                    pad = chunk - cols[0].size
+                    cols = [np.concatenate([a, np.full(pad, a[-1])]) for a in cols]
+                    sp, mu_c, ze = (_sharded(a, sharding) for a in cols)
+                    tq = _sharded(np.full(chunk, t), sharding)
+                    for key, val in group.solve(sp, tq, mu_c, ze, orders).items():
+                        per_group.setdefault(key, []).append(np.asarray(val)[:chunk - pad])
+                    bar.update(1)
+                for key, parts in per_group.items():
+                    arr = np.concatenate(parts)
+                    per_torque.setdefault(key, []).append(arr.reshape(s_g.shape + arr.shape[1:]))
             for key, parts in per_torque.items():
-                arr = np.concatenate(parts)
-                out.setdefault(key, []).append(arr.reshape(shape + arr.shape[1:]))
+                out.setdefault(key, []).append(np.concatenate(parts, axis=2))
     finally:  # a closed bar ends its line, so an interrupt message is last
-        bar.close()
+        if bar is not None:
+            bar.close()
     return _dataset(models[0], {k: np.stack(v) for k, v in out.items()}, torques, zetas, mus,
-                    speeds, samples_per_cycle, orders, grid.substeps, len(devices), bearings)
+                    speeds, samples_per_cycle, orders, groups, len(devices), bearings)
+
+
+class SpeedGroup(NamedTuple):
+    """Consecutive speeds of a sweep that share one phase grid: ``speeds`` (a slice of the
+    speed axis), the grid's ``substeps`` per sample, and ``solve(speed, torque, mu, zeta,
+    orders) -> dict`` for a chunk of points (NumPy arrays, unstable points NaN)."""
+
+    speeds: slice
+    substeps: int
+    solve: Callable
+
+
+def _groups(model, omega, samples_per_cycle, substeps, mus, zetas, bearings):
+    if bearings is not None:
+        from .sweep_six_dof import speed_groups
+
+        return speed_groups(model, bearings, omega, samples_per_cycle, substeps, mus, zetas)
+    grid = make_grid(model, omega, samples_per_cycle, substeps, mus, zetas)
+    coef = coefficients_jit(model, grid)
+    loss = _loss_jit(model, coef)
+    return [SpeedGroup(slice(0, omega.size), grid.substeps,
+                       lambda *a: _batch(model, coef, loss, *a))]
+
+
+def _chunks(n_points: int, chunk_size: int, n_devices: int) -> tuple[int, int]:
+    """``(number of chunks, points per chunk)``: the fewest chunks of at most about
+    ``chunk_size`` points, equal in size (a multiple of the device count)."""
+    n_chunks = math.ceil(n_points / chunk_size)
+    chunk = math.ceil(math.ceil(n_points / n_chunks) / n_devices) * n_devices
+    return n_chunks, chunk
 
 
 class _NoBar:
@@ -223,7 +214,7 @@ def _progress(enabled: bool, total: int):
     return tqdm(total=total, desc="sweep", unit="chunk")
 
 
-def _dataset(model, out, torques, zetas, mus, speeds, m, orders, substeps, n_devices,
+def _dataset(model, out, torques, zetas, mus, speeds, m, orders, groups, n_devices,
              bearings=None):
     from . import __version__
 
@@ -258,7 +249,9 @@ def _dataset(model, out, torques, zetas, mus, speeds, m, orders, substeps, n_dev
         variables["efficiency"] = (dims, out["efficiency"], "1",
                                    "mesh efficiency 1 - loss / (T_1 Omega_1)")
     if bearings is not None:
-        variables.update(_six_dof_variables(out, dims))
+        from .sweep_six_dof import six_dof_variables
+
+        variables.update(six_dof_variables(out, dims))
     n_mult = out["floquet_multiplier_abs"].shape[-1]
     pair = model.pair
     mesh_hz = speeds / 60 * pair.pinion.teeth
@@ -303,7 +296,10 @@ def _dataset(model, out, torques, zetas, mus, speeds, m, orders, substeps, n_dev
         "damping": "c_j = 2 zeta sqrt(m_e / k_bar) k_j",
         "solver": "exact periodic steady state, Magnus-4 over one mesh cycle",
         "samples_per_cycle": m,
-        "substeps_per_sample": substeps,
+        "substeps_per_sample": max(g.substeps for g in groups),
+        "substeps_by_speed": "; ".join(
+            f"{speeds[g.speeds][0]:g}-{speeds[g.speeds][-1]:g} rpm: {g.substeps}"
+            for g in groups),
         "devices": n_devices,
         "youngs_modulus_pa": float(pair.youngs_modulus),
         "poisson_ratio": float(pair.poisson_ratio),
@@ -325,33 +321,6 @@ def _dataset(model, out, torques, zetas, mus, speeds, m, orders, substeps, n_dev
                 attrs[f"{label}_{key}"] = float(arr[i])
     ds.attrs.update({k: (str(v) if isinstance(v, str) else v) for k, v in attrs.items()})
     return ds
-
-
-_FORCE_NAMES = {
-    "mesh_force": "dynamic mesh force sum_j N_j (along the line of action, on the gear)",
-    "friction_force": "friction force mu sum_j sigma_j N_j on the pinion (off the line of "
-                      "action, +e)",
-    "pinion_bearing_loa": "force of its bearing on the pinion along the line of action (+n)",
-    "pinion_bearing_oloa": "force of its bearing on the pinion off the line of action (+e)",
-    "gear_bearing_loa": "force of its bearing on the gear along the line of action (+n)",
-    "gear_bearing_oloa": "force of its bearing on the gear off the line of action (+e)",
-}
-
-
-def _six_dof_variables(out, dims):
-    te = out["torsional_te_m"]
-    variables = {"torsional_te_m": (dims + ["phase"], te, "m", "torsional transmission error "
-                                    "r_b1 theta_1 - r_b2 theta_2 (what encoders see)"),
-                 "torsional_te_ptp_m": (dims, te.max(-1) - te.min(-1), "m",
-                                        "peak-to-peak torsional transmission error")}
-    for name, long in _FORCE_NAMES.items():
-        f = out[f"{name}_n"]
-        variables[f"{name}_n"] = (dims + ["phase"], f, "N", long)
-        variables[f"{name}_ptp_n"] = (dims, f.max(-1) - f.min(-1), "N", "peak-to-peak " + long)
-        variables[f"{name}_order_amplitude_n"] = (dims + ["order"],
-                                                  out[f"{name}_order_amplitude_n"], "N",
-                                                  "amplitude of mesh order n of the " + long)
-    return variables
 
 
 def netcdf_bytes(ds: xr.Dataset) -> bytes:

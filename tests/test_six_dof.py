@@ -176,3 +176,45 @@ def test_bad_bearings_are_refused(mesh):
     with pytest.raises(GearInputError, match="marching needs finite"):
         s6.march_6dof(s6.SixDOFModel(mesh, bearings(np.inf)),
                       Operating(rpm(5000.0), TORQUE, 0.1, 0.05), cycles=2)
+
+
+def test_ragged_grid():
+    """Every substep of a ragged grid is at most 1/(M q) wide, the jumps are substep edges,
+    the zero-width padding sits after each interval's real substeps, and the cycle is
+    covered exactly."""
+    from gearjax.dynamics.grid import build_grid
+
+    jumps = [0.0, 0.2031, 0.21, 0.7, 0.95]
+    for q in (1, 2, 3):
+        g = build_grid(jumps, 16, q, ragged=True)
+        h, start, count = np.asarray(g.h), np.asarray(g.start), np.asarray(g.count)
+        assert np.isclose(h.sum(), 1.0, rtol=0, atol=1e-14)
+        assert h.max() <= 1 / (16 * q) + 1e-15
+        real = np.arange(h.shape[1])[None] < count[:, None]
+        assert np.all(h[real] > 0) and np.all(h[~real] == 0)
+        edges = (start + h)[real]
+        for j in jumps[1:]:
+            assert np.min(np.abs(np.concatenate([start[real], edges]) - j)) < 1e-14
+        assert count.min() == q and count.max() > q  # intervals with a jump get more
+
+
+def test_sweep_speed_groups_match_single_points(mesh):
+    """A six-DOF sweep gives each run of speeds the substeps it needs (the bearing and mesh
+    modes take fewer substeps per cycle as the speed rises); every group's points equal the
+    single-point solution on a fine grid to 1e-6 of the peak-to-peak."""
+    from gearjax.sweep import sweep
+
+    b = bearings(1e8)
+    speeds = [1000.0, 1500.0, 3000.0, 6000.0, 12000.0]
+    ds = sweep(mesh, speeds, [0.1], [0.05], [TORQUE], samples_per_cycle=M, progress=False,
+               bearings=b)
+    groups = ds.attrs["substeps_by_speed"].split("; ")
+    assert len(groups) >= 3, groups
+    model = s6.SixDOFModel(mesh, b)
+    for s in speeds:
+        fine = s6.periodic_response_6dof(model, Operating(rpm(s), TORQUE, 0.1, 0.05), M,
+                                         substeps=24).histories
+        point = ds.sel(speed_rpm=s, mu=0.1)
+        for key in ("dte_m", "pinion_bearing_oloa_n", "gear_bearing_loa_n"):
+            ref = np.asarray(fine[key])
+            assert np.max(np.abs(point[key].values - ref)) < 1e-6 * np.ptp(ref), (s, key)

@@ -61,10 +61,39 @@ def test_sweep_six_dof_netcdf(tmp_path):
     assert (out / "bearing_loa_difference_order.png").exists()
 
 
+def test_sweep_over_bearing_stiffness(tmp_path):
+    """A comma list of bearing stiffnesses sweeps them: one netCDF dimension, the case values
+    as variables, one figure with every case; the rigid case is the single-DOF sweep."""
+    out = tmp_path / "sw"
+    common = ["sweep", "--speed-rpm", "3000,9000", "--stiffness", "ideal", "--contact",
+              "linear", "--samples-per-cycle", "32", "--mean-stiffness", "none", "--torque",
+              "2000 lbf*in", "--quiet"]
+    assert main(common + ["--dof", "6", "--bearing-stiffness", "5e7 N/m,2e8,inf", "--out",
+                          str(out)]) == 0
+    ds = xr.open_dataset(out / "sweep.nc")
+    k = ds["bearing_stiffness_n_per_m"]
+    assert k.attrs["units"] == "N/m"
+    np.testing.assert_array_equal(k.values, [5e7, 2e8, np.inf])
+    np.testing.assert_array_equal(ds["pinion_bearing_stiffness_oloa_n_per_m"].values,
+                                  [5e7, 2e8, np.inf])
+    assert ds["gear_bearing_damping_loa_n_s_per_m"].attrs["units"] == "N s/m"
+    assert ds["dte_ptp_m"].dims == ("bearing_stiffness_n_per_m", "mu", "speed_rpm")
+    assert (out / "bearing_stiffness.png").stat().st_size > 10_000
+    # softer bearings, larger OLOA motion: the bearing force differs from case to case
+    oloa = ds["pinion_bearing_oloa_ptp_n"].sel(mu=0.1).values
+    assert not np.allclose(oloa[0], oloa[1], rtol=1e-3)
+    one = tmp_path / "one"
+    assert main(common + ["--out", str(one)]) == 0
+    ref = xr.open_dataset(one / "sweep.nc")["dte_m"]
+    rigid = ds["dte_m"].sel(bearing_stiffness_n_per_m=np.inf)
+    assert float(np.max(np.abs(rigid - ref))) < 1e-6 * float(ref.max() - ref.min())
+
+
 @pytest.mark.parametrize("extra, key", [
     (["--contact", "nonlinear"], "--contact"),
     (["--bearing-stiffness", "-3 N/m"], "--bearing-stiffness"),
     (["--bearing-stiffness", "3 m"], "--bearing-stiffness"),
+    (["--bearing-stiffness", "1e8,2e8"], "--bearing-stiffness"),  # a list only sweeps
 ])
 def test_six_dof_usage_errors(extra, key, capsys):
     code = main(["simulate", "--preset", "nasa-art", "--speed-rpm", "5000", "--dof", "6",

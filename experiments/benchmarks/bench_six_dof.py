@@ -7,7 +7,8 @@ until the slowest bearing mode has decayed to 1e-6 (``14 / (zeta_b omega_b)`` se
 more mesh cycles at high speed than at low), the last cycle kept. It runs on a few speeds and
 is extrapolated per point. gearjax solves the paper grid (1000-15000 rpm in 10 rpm steps,
 mu = 0 and 0.1: 2802 exact periodic steady states) in one sweep. Also printed: the substep
-rule's accuracy (default substeps against 64 per sample, at the slowest speed).
+rule's accuracy (default substeps against 32 per sample, at the slowest speed of each group of
+speeds that share a grid).
 
 Run: ``python experiments/benchmarks/bench_six_dof.py [--baseline-points N]``.
 """
@@ -92,11 +93,15 @@ def main(argv=None):
     n_points = ds["dte_ptp_m"].size
 
     model = s6.SixDOFModel(mesh, b)
-    op = Operating(rpm(1000.0), torque, 0.1, 0.05)
-    auto = s6.periodic_response_6dof(model, op).histories
-    fine = s6.periodic_response_6dof(model, op, substeps=64).histories
-    rule = {k: float(np.max(np.abs(np.asarray(auto[k]) - fine[k])) / np.ptp(fine[k]))
-            for k in ("dte_m", "pinion_bearing_oloa_n", "gear_bearing_loa_n")}
+    rule = {}  # at the slowest speed of each speed group (its largest h max|lambda|)
+    for part in ds.attrs["substeps_by_speed"].split("; "):
+        lo = float(part.split("-")[0])
+        op = Operating(rpm(lo), torque, 0.1, 0.05)
+        auto = s6.periodic_response_6dof(model, op).histories
+        fine = s6.periodic_response_6dof(model, op, substeps=32).histories
+        rule[part] = max(float(np.max(np.abs(np.asarray(auto[k]) - fine[k])) / np.ptp(fine[k]))
+                         for k in ("dte_m", "mesh_force_n", "pinion_bearing_oloa_n",
+                                   "gear_bearing_loa_n"))
 
     phase_tab = np.arange(4096) / 4096
     k_tab = np.asarray(evaluate(mesh.stiffness, phase_tab))
@@ -120,13 +125,15 @@ def main(argv=None):
     scipy_total = per_point * n_points
     print(f"gearjax six-DOF sweep of {n_points} steady states ({speeds.size} speeds x "
           f"{len(mus)} mu), {os.cpu_count()} CPU cores, jax {__import__('jax').__version__}, "
-          f"{ds.attrs['substeps_per_sample']} substeps per sample")
+          f"substeps per sample by speed: {ds.attrs['substeps_by_speed']}")
     print(f"  model build (LTCA, kinks, mean)   {t_model:8.3f} s")
     print(f"  cold sweep (compile + run)        {cold:8.3f} s")
     print(f"  warm sweep (median of 2)          {warm:8.3f} s  "
           f"({warm / n_points * 1e3:.2f} ms per steady state)")
-    print("  substep rule at 1000 rpm, max |auto - 64 substeps| / ptp: "
-          + ", ".join(f"{k} {v:.1e}" for k, v in rule.items()))
+    print("  substep rule at each group's slowest speed, max over DTE, mesh and bearing "
+          "forces of |auto - 32 substeps| / ptp:")
+    for part, err in rule.items():
+        print(f"    {part:<24} {err:.1e}")
     print(f"SciPy solve_ivp loop, DOP853 rtol={RTOL:g}, 12 states, {pick.size} speeds timed "
           f"({min(cycles)}-{max(cycles)} cycles each, until the bearing modes decay)")
     print(f"  per point                         {per_point:8.3f} s")

@@ -14,7 +14,8 @@ def add_dof_options(p) -> None:
                    "along and off the line of action on bearings, linear mesh (default 1)")
     p.add_argument("--bearing-stiffness", metavar="Q", help="--dof 6: bearing stiffness of "
                    "both gears in both directions, e.g. '1e8 N/m' or 'inf' for rigid "
-                   "(default: the gear file's bearing_stiffness_loa/_oloa)")
+                   "(default: the gear file's bearing_stiffness_loa/_oloa); sweep: a comma "
+                   "list sweeps it, e.g. '5e7,1e8,2e8,inf'")
 
 
 def resolve_contact(args) -> None:
@@ -32,16 +33,34 @@ def resolve_contact(args) -> None:
                              "is used only with --dof 6")
 
 
-def bearings_for(args, pair_file):
-    """The :class:`~gearjax.dynamics.six_dof.Bearings` for ``--dof 6`` (None for one DOF)."""
+def bearings_for(args, pair_file, many: bool = False):
+    """The :class:`~gearjax.dynamics.six_dof.Bearings` for ``--dof 6`` (None for one DOF).
+
+    ``--bearing-stiffness`` may be a comma list where ``many`` (the sweep): with more than one
+    value the result is a list of ``(stiffness, Bearings)`` cases in increasing stiffness."""
     if args.dof != "6":
         return None
-    stiffness = None
-    if args.bearing_stiffness is not None:
-        text = args.bearing_stiffness.strip().lower()
-        stiffness = math.inf if text in ("inf", "rigid") else quantity(
-            "--bearing-stiffness", args.bearing_stiffness, "stiffness")
-        if not stiffness >= 1e3:
-            raise GearInputError("--bearing-stiffness", args.bearing_stiffness,
-                                 "must be at least 1e3 N/m, or 'inf' (rigid)")
-    return pair_file.bearings(stiffness)
+    if args.bearing_stiffness is None:
+        return pair_file.bearings(None)
+    values = [_stiffness(args.bearing_stiffness, text)
+              for text in args.bearing_stiffness.split(",")]
+    if len(values) > 1 and not many:
+        raise GearInputError("--bearing-stiffness", args.bearing_stiffness,
+                             "takes one value here (a list sweeps: gearjax sweep)")
+    if any(b <= a for a, b in zip(values, values[1:], strict=False)):
+        raise GearInputError("--bearing-stiffness", args.bearing_stiffness,
+                             "values must increase and not repeat ('inf' last)")
+    if len(values) == 1:
+        return pair_file.bearings(values[0])
+    return [(k, pair_file.bearings(k)) for k in values]
+
+
+def _stiffness(option_text: str, text: str) -> float:
+    text = text.strip()
+    if text.lower() in ("inf", "rigid"):
+        return math.inf
+    k = quantity("--bearing-stiffness", text, "stiffness")
+    if not k >= 1e3:
+        raise GearInputError("--bearing-stiffness", option_text,
+                             "must be at least 1e3 N/m, or 'inf' (rigid)")
+    return k

@@ -115,7 +115,10 @@ def run(args) -> None:
             raise GearInputError(option, text, f"values must lie in [0, {high:g}]")
     torques = (_positive("--torque", args.torque, number_list("--torque", args.torque, "torque"))
                if args.torque else None)
-    _estimate(args, len(speeds) * len(mus) * len(zetas) * len(torques or (1,)), n, args.quiet)
+    cases = (len(args.bearing_stiffness.split(","))
+             if args.dof == "6" and args.bearing_stiffness else 1)
+    _estimate(args, len(speeds) * len(mus) * len(zetas) * len(torques or (1,)) * cases, n,
+              args.quiet)
     if torques is None:
         if pair_file.input_torque is None:
             raise GearInputError("--torque", None, f"is required: {pair_file.source} has no "
@@ -146,7 +149,7 @@ def run(args) -> None:
         friction_on_elastic_only=args.friction_on_elastic_only,
         torque_study=tuple(torques[0] * np.linspace(0.25, 1.5, 11)) if default_study else (),
         samples_per_cycle=n, contact=args.contact, direction=args.direction,
-        bearings=bearings_for(args, pair_file), friction=law,
+        bearings=bearings_for(args, pair_file, many=True), friction=law,
     )
     if args.contact == "nonlinear":
         contact = contact_for(args, pair_file)

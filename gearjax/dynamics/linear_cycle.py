@@ -57,19 +57,27 @@ def expm_taylor(x: Array) -> Array:
     return b0 + x3 @ (b1 + x3 @ b2)
 
 
-def cycle_maps(h: Float[Array, "M q"], build, size: int) -> Array:
+def cycle_maps(h: Float[Array, "M q"], build, size: int, count=None) -> Array:
     """Augmented maps from phase 0 to the end of each output interval, shape ``(M, m, m)``.
 
     ``build(i, k) -> (G1, G2)`` forms the augmented ``m x m`` matrices (``m = size``) at the two
     Gauss points of substep ``k`` of output interval ``i``; they are formed inside the scan, so
-    memory stays at one substep's matrices whatever the grid.
+    memory stays at one substep's matrices whatever the grid. With ``count`` (``(M,)``, the
+    real substeps of each interval of a ragged grid) the zero-width padding is skipped by a
+    ``lax.cond`` on the grid alone (not on the batched state), so the work follows the real
+    substeps and reverse-mode derivatives still exist.
     """
     m_out, q = h.shape
 
     def interval(carry, i):
-        def substep(p, k):
+        def advance(p, k):
             g1, g2 = build(i, k)
-            return expm_taylor(magnus(h[i, k], g1, g2)) @ p, None
+            return expm_taylor(magnus(h[i, k], g1, g2)) @ p
+
+        def substep(p, k):
+            if count is None:
+                return advance(p, k), None
+            return jax.lax.cond(k < count[i], advance, lambda p, k: p, p, k), None
 
         carry, _ = jax.lax.scan(substep, carry, jnp.arange(q))
         return carry, carry
@@ -100,8 +108,8 @@ def floquet_multipliers(phi) -> np.ndarray:
     return np.linalg.eigvals(np.asarray(phi))
 
 
-def substeps_for_rate(rate: float, samples_per_cycle: int, minimum: int,
+def substeps_for_rate(rate: float, samples_per_cycle: int, minimum: int = 1,
                       rh_max: float = RH_MAX) -> int:
     """Substeps per output interval for ``h rate <= rh_max`` (``rate``: ``max|lambda|`` per
-    mesh cycle), and at least ``minimum`` (what the jumps need)."""
-    return max(2, math.ceil(rate / (rh_max * samples_per_cycle)), minimum)
+    mesh cycle), and at least ``minimum``."""
+    return max(1, math.ceil(rate / (rh_max * samples_per_cycle)), minimum)

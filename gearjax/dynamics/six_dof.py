@@ -48,7 +48,7 @@ from jaxtyping import Array, Float
 
 from ..errors import GearInputError, SolverError, UnstableError
 from .efficiency import friction_power
-from .grid import PhaseGrid, build_grid, min_substeps
+from .grid import PhaseGrid, build_grid
 from .linear_cycle import (
     augmented,
     cycle_maps,
@@ -306,7 +306,7 @@ def _steady_one(model: SixDOFModel, op: Operating, coef: SixDOFCoefficients) -> 
         return tuple(augmented(*system_matrix(tuple(s[g, i, k] for s in sums), p))
                      for g in (0, 1))
 
-    maps = cycle_maps(coef.grid.h, build, N_STATES + 1)
+    maps = cycle_maps(coef.grid.h, build, N_STATES + 1, coef.grid.count)
     x, phi = steady_from_maps(maps)
     return SixDOFState(x=x, phi=phi, det_phi=jnp.linalg.det(phi),
                        det_expected=_det_expected(model, op, coef, p, sums)[0])
@@ -387,9 +387,9 @@ def make_grid(model: SixDOFModel, speeds, samples_per_cycle: int = 256,
     jumps = model.mesh.jump_phases()
     if substeps is None:
         substeps = substeps_for_rate(eigen_rate(model, speeds, mu, zeta), samples_per_cycle,
-                                     min_substeps(jumps, samples_per_cycle), RH_MAX)
+                                     rh_max=RH_MAX)
     check_substeps(model.mesh, speeds, samples_per_cycle, substeps)
-    return build_grid(jumps, samples_per_cycle, substeps)
+    return build_grid(jumps, samples_per_cycle, substeps, ragged=True)
 
 
 class SixDOFResponse(eqx.Module):
