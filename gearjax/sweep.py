@@ -216,6 +216,7 @@ def _progress(enabled: bool, total: int):
 
 def _dataset(model, out, torques, zetas, mus, speeds, m, orders, groups, n_devices,
              bearings=None):
+    """The sweep dataset; ``groups``: the :class:`SpeedGroup` s, or one substep count."""
     from . import __version__
 
     dims = ["torque_n_m", "damping_ratio", "mu", "speed_rpm"]
@@ -296,10 +297,12 @@ def _dataset(model, out, torques, zetas, mus, speeds, m, orders, groups, n_devic
         "damping": "c_j = 2 zeta sqrt(m_e / k_bar) k_j",
         "solver": "exact periodic steady state, Magnus-4 over one mesh cycle",
         "samples_per_cycle": m,
-        "substeps_per_sample": max(g.substeps for g in groups),
-        "substeps_by_speed": "; ".join(
-            f"{speeds[g.speeds][0]:g}-{speeds[g.speeds][-1]:g} rpm: {g.substeps}"
-            for g in groups),
+        "substeps_per_sample": (groups if isinstance(groups, int)
+                                else max(g.substeps for g in groups)),
+        "substeps_by_speed": (f"{speeds[0]:g}-{speeds[-1]:g} rpm: {groups}"
+                              if isinstance(groups, int) else "; ".join(
+                                  f"{speeds[g.speeds][0]:g}-{speeds[g.speeds][-1]:g} rpm: "
+                                  f"{g.substeps}" for g in groups)),
         "devices": n_devices,
         "youngs_modulus_pa": float(pair.youngs_modulus),
         "poisson_ratio": float(pair.poisson_ratio),

@@ -39,6 +39,7 @@ from .dynamics.post import order_amplitudes
 from .dynamics.shooting import MAX_PERIOD, find_orbit, minimal_period, poincare, shoot
 from .dynamics.switching import (
     CycleStats,
+    at_operating_point,
     compiled_coefficients,
     cycle,
     make_switching_grid,
@@ -75,13 +76,15 @@ def _forces(model: NonlinearModel, data_out, samples, p: Params):
     return drive + back, h, hb
 
 
-def _line(model: NonlinearModel, coef, data_out, carry, inputs, settle_cycles: int):
+def _line(model: NonlinearModel, coef_grid, data_out, carry, inputs, settle_cycles: int):
     """Scan over one chunk of speeds of one line; see the module docstring."""
 
     def point(carry, inp):
         x_prev, period_prev, on_linear, have_prev = carry
-        r, inv_xs, b_hat, mu, zeta, lin_x0, lin_ok, lin_lam, lin_samples = inp
-        p = Params(r=r, mu=mu, zeta=zeta, inv_xs=inv_xs, b_hat=b_hat)
+        r, inv_xs, b_hat, mu, zeta, speed, torque, lin_x0, lin_ok, lin_lam, lin_samples = inp
+        p = Params(r=r, mu=mu, zeta=zeta, inv_xs=inv_xs, b_hat=b_hat, speed=speed,
+                   torque=torque)
+        coef = at_operating_point(model, coef_grid, p)  # a friction law at this speed
         use_linear = lin_ok & (on_linear | ~have_prev)
         start = jnp.where(have_prev, x_prev, lin_x0)
 
@@ -223,7 +226,8 @@ def nonlinear_sweep(
                     coefs[q] = compiled_coefficients(nl, make_switching_grid(nl, m, q))
                 return coefs[q]
 
-            data_out = nl.slot_data(jnp.arange(m) / m)
+            # (the forces read the stiffness and error blocks only: any speed serves a law)
+            data_out = nl.slot_data(jnp.arange(m) / m, float(omega[0]), float(t))
             lgrid = make_grid(lin, omega, m, None, mus, zetas)
             lcoef = coefficients_jit(lin, lgrid)
             r = np.asarray(lin.frequency_ratio(omega))
@@ -249,7 +253,8 @@ def nonlinear_sweep(
                             idx_p = np.concatenate([idx, np.full(pad, idx[-1])]).astype(int)
                             inputs = (jnp.asarray(r[idx_p]), jnp.full(CHUNK, inv_xs),
                                       jnp.full(CHUNK, b_hat), jnp.full(CHUNK, mu_v),
-                                      jnp.full(CHUNK, z), jnp.asarray(lin_x0[idx_p]),
+                                      jnp.full(CHUNK, z), jnp.asarray(omega[idx_p]),
+                                      jnp.full(CHUNK, t), jnp.asarray(lin_x0[idx_p]),
                                       jnp.asarray(lin_ok[idx_p]), jnp.asarray(lam[idx_p]),
                                       jnp.asarray(lin_samples[idx_p]))
                             surely_linear = bool(lin_ok[idx].all()) and (

@@ -18,9 +18,12 @@ from gearjax.dynamics.contact import back_side_phase
 
 
 def reference_cycles(pair, k_bar, torque, backlash, speed_rpm, mu, zeta, x0_phys, cycles=1,
-                     samples_per_cycle=128, rtol=1e-12):
+                     samples_per_cycle=128, rtol=1e-12, mu_of_position=None):
     """SciPy DOP853 over ``cycles`` mesh cycles from ``(delta, delta')`` (m, m/s), every
     contact switch located by solve_ivp events, every known jump a segment end.
+
+    ``mu_of_position``: the coefficient of a pair at ``s - s_P`` (m), times ``mu`` (default 1:
+    Coulomb); a back-side pair at its own position ``s'``.
 
     Returns the samples ``(cycles * M, 2)`` at ``k t_c / M``, the final state, ``t_c``."""
     M = samples_per_cycle
@@ -38,6 +41,11 @@ def reference_cycles(pair, k_bar, torque, backlash, speed_rpm, mu, zeta, x0_phys
     phi_b = back_side_phase(pair)
     tc = 2 * math.pi / (pair.pinion.teeth * speed_rpm * math.pi / 30)
 
+    s_p = s_a + u_p * p_b
+
+    def coefficient(s):
+        return mu * (1.0 if mu_of_position is None else mu_of_position(s - s_p))
+
     def beta(s):
         return (rb1 * s * j2 + rb2 * (t12 - s) * j1) / (j2 * rb1**2 + j1 * rb2**2)
 
@@ -50,13 +58,15 @@ def reference_cycles(pair, k_bar, torque, backlash, speed_rpm, mu, zeta, x0_phys
                 u = tau % 1.0 + j
                 if 0 <= u <= eps:
                     sig = math.copysign(1.0, u_p - u)
-                    force += (1 - mu * sig * beta(s_a + u * p_b)) * (k_pair * d + c_pair * v)
+                    s = s_a + u * p_b
+                    force += (1 - coefficient(s) * sig * beta(s)) * (k_pair * d + c_pair * v)
         elif region == "back":
             for j in (0, 1, 2):
                 u = eps - ((tau + phi_b) % 1.0 + j)
                 if 0 <= u <= eps:
                     sig = math.copysign(1.0, u_p - u)
-                    force += (1 + mu * sig * beta(s_a + u * p_b)) * (
+                    s = s_a + u * p_b
+                    force += (1 + coefficient(s) * sig * beta(s)) * (
                         k_pair * (d + backlash) + c_pair * v)
         return [v, (w - force) / m_e]
 

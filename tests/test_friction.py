@@ -227,11 +227,6 @@ def test_refusals():
         BenedictKelley(Lubricant(roughness=(2e-6, 2e-6)))
     with pytest.raises(GearInputError, match="slip_velocity"):
         make_law("coulomb", slip_velocity=0.0)
-    model = DTEModel(build_stiffness(PF, "ideal"), friction=make_law("xu-kahraman"))
-    from gearjax.dynamics.contact import Contact, NonlinearModel
-
-    with pytest.raises(GearInputError, match="nonlinear mesh"):
-        NonlinearModel(model, Contact(1e-4, 0.3))
 
 
 def test_six_dof_with_a_law_on_rigid_bearings_is_the_single_dof_model():
@@ -298,7 +293,7 @@ def test_cli_friction_laws(tmp_path, capsys):
     from gearjax.cli import main
 
     args = ["simulate", "--preset", "nasa-art", "--speed-rpm", "3000", "--stiffness", "ideal",
-            "--samples-per-cycle", "128", "--json"]
+            "--samples-per-cycle", "128", "--contact", "linear", "--json"]
     assert main(args + ["--friction-law", "iso-tr-14179-2", "--friction-scale", "1.2"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["contact"] == "linear" and out["friction_law"] == "iso-tr-14179-2"
@@ -342,9 +337,7 @@ def test_cli_friction_laws(tmp_path, capsys):
                        (["--friction-law", "nope"], "friction_law"),
                        (["--friction-law", "table", "--friction-table", str(tmp_path / "x.csv")],
                         "--friction-table"),
-                       (["--slip-velocity", "3 kg"], "--slip-velocity"),
-                       (["--friction-law", "xu-kahraman", "--contact", "nonlinear"],
-                        "friction_law")):
+                       (["--slip-velocity", "3 kg"], "--slip-velocity")):
         assert main(args + extra) == 2, extra
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) in (1, 2) and key in err[-1], (extra, err)

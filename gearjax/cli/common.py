@@ -166,17 +166,6 @@ def add_friction_options(p, many: bool = False) -> None:
                    + " on it (default 1; --mu is then not used)")
 
 
-def linear_mesh_for_laws(args) -> None:
-    """A friction law other than the exact-sign Coulomb one runs on the linear mesh (the
-    nonlinear mesh carries only that one so far): make it the default, and say so."""
-    law = args.friction_law != "coulomb" or args.slip_velocity is not None
-    if law and args.contact is None and args.dof == "1":
-        args.contact = "linear"
-        print(f"gearjax: note: --friction-law {args.friction_law} (or --slip-velocity) runs the "
-              "linear mesh (--contact linear); the nonlinear mesh has the Coulomb law only",
-              file=sys.stderr)
-
-
 def friction_law(args, pair_file):
     """The friction law of ``--friction-law`` and its options."""
     from ..friction import LUBRICATED_LAWS, TableLaw, make_law

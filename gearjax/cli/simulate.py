@@ -23,7 +23,6 @@ from .common import (
     friction_summary,
     friction_values,
     integer,
-    linear_mesh_for_laws,
     load,
     number,
     print_summary,
@@ -110,7 +109,6 @@ def run(args) -> None:
     from ..dynamics.post import dte_statistics, order_amplitudes
 
     check_outputs(args)
-    linear_mesh_for_laws(args)
     resolve_contact(args)
     n = integer("--samples-per-cycle", args.samples_per_cycle, 8, MAX_SAMPLES)
     _check_march(args, n)

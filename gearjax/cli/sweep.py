@@ -22,7 +22,6 @@ from .common import (
     friction_law,
     friction_values,
     integer,
-    linear_mesh_for_laws,
     load,
     number_list,
     quantity,
@@ -98,7 +97,6 @@ def run(args) -> None:
     start = time.perf_counter()
     if not args.preset and not args.pair:
         args.preset = "nasa-art"
-    linear_mesh_for_laws(args)
     explicit_contact = args.contact
     resolve_contact(args)
     n = integer("--samples-per-cycle", args.samples_per_cycle, 8, MAX_SAMPLES)

@@ -40,7 +40,7 @@ from jaxtyping import Array, ArrayLike, Float
 
 from ..errors import GearInputError
 from ..geometry import GearPair, backlash, tooth_thickness_at
-from .model import DTEModel, require_coulomb
+from .model import DTEModel, friction_signs
 
 SWITCH_TOL = 1e-10
 """A switching function closer to zero than this (normalised) is on its surface: the side is
@@ -113,9 +113,6 @@ class NonlinearModel(eqx.Module):
     linear: DTEModel
     contact: Contact
 
-    def __check_init__(self):
-        require_coulomb(self.linear, "the nonlinear mesh (--contact nonlinear)")
-
     @property
     def pair(self) -> GearPair:
         return self.linear.pair
@@ -133,16 +130,38 @@ class NonlinearModel(eqx.Module):
         out = sorted({round(p, 14) % 1.0 for p in (*drive, *mirrored)})
         return tuple(out)
 
-    def slot_data(self, tau: ArrayLike) -> Array:
+    def slot_data(self, tau: ArrayLike, speed=None, torque=None) -> Array:
         """Per-slot terms at ``tau``, stacked on the last axis (see :data:`TERMS`).
 
         ``kap = k_j / k_bar``, ``sbk = sigma_j beta_j kap_j``, ``e`` the profile error (m) and
         ``de = de/dtau`` (m per cycle) on the drive side; ``kapb, sbkb`` on the back side.
+
+        With a friction law that depends on the operating point (:attr:`has_law`), ``sigma_j``
+        becomes the law's ``mu_j sigma_j`` at the scalar ``speed`` (rad/s) and ``torque``
+        (N m); without them the blocks keep ``sigma_j``, a placeholder that
+        :func:`~gearjax.dynamics.switching.at_operating_point` replaces before any solver
+        uses it (a grid's coefficients are built once, the law at each point). A back-side
+        pair's law is evaluated at its own position ``s'_j`` and the static load share
+        ``k'_j / sum k'`` of the mirrored drive pairs, that is, the Hertz pressure it would
+        have if the back flanks carried the transmitted load ``W``: an impact has no static
+        load of its own, and this is the mirror image of the drive side (an assumption,
+        stated in docs/physics.md section 6).
         """
-        d = self.linear.slot_terms(tau)
-        b = self.linear.slot_terms(self.mirrored_phase(tau))
-        return jnp.concatenate([d["kappa"], d["sigma_beta"] * d["kappa"], d["e"], d["de"],
-                                b["kappa"], b["sigma_beta"] * b["kappa"]], axis=-1)
+        lin = self.linear
+        d = lin.slot_terms(tau)
+        b = lin.slot_terms(self.mirrored_phase(tau))
+        if self.has_law and speed is not None and torque is not None:
+            sbk = friction_signs(lin, d, speed, torque) * self.pair.beta(d["s"]) * d["kappa"]
+            sbkb = friction_signs(lin, b, speed, torque) * self.pair.beta(b["s"]) * b["kappa"]
+        else:
+            sbk, sbkb = d["sigma_beta"] * d["kappa"], b["sigma_beta"] * b["kappa"]
+        return jnp.concatenate([d["kappa"], sbk, d["e"], d["de"], b["kappa"], sbkb], axis=-1)
+
+    @property
+    def has_law(self) -> bool:
+        """Whether the friction depends on the operating point (a law, or the smooth
+        reversal): the slot data are then per operating point."""
+        return not self.linear.friction.is_constant
 
     @property
     def n_slots(self) -> int:
@@ -159,20 +178,25 @@ def split_terms(data: Array, n: int) -> tuple[Array, ...]:
 
 
 class Params(eqx.Module):
-    """Normalised operating values: ``r = omega_n t_c``, mu, zeta, ``1/x_s``, ``b / x_s``."""
+    """Normalised operating values: ``r = omega_n t_c``, mu, zeta, ``1/x_s``, ``b / x_s``;
+    and the operating point's ``speed`` (rad/s) and ``torque`` (N m), which a friction law
+    needs (:meth:`NonlinearModel.slot_data`)."""
 
     r: Array
     mu: Array
     zeta: Array
     inv_xs: Array
     b_hat: Array
+    speed: Array
+    torque: Array
 
 
 def params(model: NonlinearModel, op) -> Params:
     lin = model.linear
     inv_xs = 1.0 / lin.static_deflection(op.torque)
     return Params(r=lin.frequency_ratio(op.speed), mu=op.mu, zeta=op.zeta, inv_xs=inv_xs,
-                  b_hat=model.contact.backlash * inv_xs)
+                  b_hat=model.contact.backlash * inv_xs, speed=jnp.asarray(op.speed),
+                  torque=jnp.asarray(op.torque))
 
 
 def region_coefficients(data: Array, h: Array, hb: Array, p: Params, elastic_only: bool):

@@ -49,9 +49,14 @@ class Branch(eqx.Module):
     folds_rpm: np.ndarray
 
 
+def _at(p, r):
+    """``p`` at the frequency ratio ``r``: ``r = omega_n t_c`` is proportional to
+    ``1 / speed``, so the speed (which a friction law reads) follows."""
+    return eqx.tree_at(lambda a: (a.r, a.speed), p, (r, p.speed * p.r / r))
+
+
 def _residual(model, coef, p, z):
-    q = eqx.tree_at(lambda a: a.r, p, z[2])
-    return cycle_map(model, coef, q, z[:2]) - z[:2]
+    return cycle_map(model, coef, _at(p, z[2]), z[:2]) - z[:2]
 
 
 @eqx.filter_jit
@@ -75,8 +80,7 @@ def _correct(model, coef, p, z_pred, tangent):
     t = t / jnp.linalg.norm(t)
     t = jnp.where(t @ tangent < 0, -t, t)
     lam = _multipliers(jac[:, :2] + jnp.eye(2))
-    q = eqx.tree_at(lambda a: a.r, p, z[2])
-    _, samples, _ = cycle(model, coef, q, z[:2])
+    _, samples, _ = cycle(model, coef, _at(p, z[2]), z[:2])
     ptp = jnp.max(samples[:, 0]) - jnp.min(samples[:, 0])
     ok = (size <= _TOL * (1 + jnp.max(jnp.abs(z_pred)))) & jnp.all(jnp.isfinite(z))
     return z, t, lam, ptp, ok, k

@@ -31,7 +31,7 @@ import jax.numpy as jnp
 from jaxtyping import Array
 
 from .grid import PhaseGrid
-from .model import DTEModel, Operating
+from .model import DTEModel, Operating, friction_signs
 from .periodic import CycleCoefficients
 
 _GAUSS = (0.5 - math.sqrt(3) / 6, 0.5 + math.sqrt(3) / 6)
@@ -155,11 +155,15 @@ def sampled_power_loss(model: DTEModel, op: Operating, tau, drive, back=None,
     order of one sample interval's share of the loss.
 
     ``drive``: per-slot drive-side loads at phases ``tau``; ``back``: back-side loads at the
-    mirrored phases ``back_tau``.
+    mirrored phases ``back_tau``. A friction law's ``mu_j`` is taken at each pair's position
+    (on the back side as in :meth:`~gearjax.dynamics.contact.NonlinearModel.slot_data`).
     """
-    power = friction_power(model.pair, op.mu, op.speed, jnp.asarray(drive),
-                           model.slot_terms(jnp.asarray(tau))["s"])
+    def power(loads, phases):
+        t = model.slot_terms(jnp.asarray(phases))
+        scale = jnp.abs(friction_signs(model, t, op.speed, op.torque))  # 1 for Coulomb
+        return friction_power(model.pair, op.mu, op.speed, scale * jnp.asarray(loads), t["s"])
+
+    total = power(drive, tau)
     if back is not None:
-        power = power + friction_power(model.pair, op.mu, op.speed, jnp.asarray(back),
-                                       model.slot_terms(jnp.asarray(back_tau))["s"])
-    return float(jnp.mean(power))
+        total = total + power(back, back_tau)
+    return float(jnp.mean(total))

@@ -34,7 +34,7 @@ def _field(model: NonlinearModel):
 
     def field(tau, y, args):
         p, side = args
-        data = model.slot_data(tau)
+        data = model.slot_data(tau, p.speed, p.torque)
         a, g, f = region_coefficients(data, side[:n], side[n], p, elastic)
         return jnp.stack([y[1], a * y[0] + g * y[1] + f])
 
@@ -49,7 +49,7 @@ def _events(model: NonlinearModel):
     def make(i):
         def cond(t, y, args, **kwargs):
             p, side = args
-            g, _ = switches(model.slot_data(t), y[0], y[1], p, _ALL(n))
+            g, _ = switches(model.slot_data(t, p.speed, p.torque), y[0], y[1], p, _ALL(n))
             return jnp.where(side[i] > 0.5, g[i], -g[i])  # > 0 inside the region
 
         return cond
@@ -75,7 +75,8 @@ def march_segments(model: NonlinearModel, p: Params, y0, ts, jump_ts, *, rtol=1e
     out0 = jnp.full(ts.shape + (2,), jnp.nan).at[0].set(y0)
 
     def side_of(t, y):
-        g, dg = switches(model.slot_data(t), y[0], y[1], p, _ALL(model.n_slots))
+        g, dg = switches(model.slot_data(t, p.speed, p.torque), y[0], y[1], p,
+                         _ALL(model.n_slots))
         return sides(g, dg)
 
     def body(carry):

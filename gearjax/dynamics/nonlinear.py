@@ -72,7 +72,9 @@ def nonlinear_response(model: DTEModel, contact: Contact, op: Operating,
     nl = NonlinearModel(model, contact)
     m = samples_per_cycle
     q = substeps_for(nl, [op.speed], [op.zeta], m)
-    coef = compiled_coefficients(nl, make_switching_grid(nl, m, q))
+    # (a friction law is evaluated once, at this operating point)
+    coef = compiled_coefficients(nl, make_switching_grid(nl, m, q), speed=jnp.asarray(op.speed),
+                                 torque=jnp.asarray(op.torque))
     xs = float(model.static_deflection(op.torque))
     tc = float(model.pair.mesh_period(op.speed))
     p = params(nl, op)

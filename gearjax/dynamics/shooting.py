@@ -23,7 +23,7 @@ import jax.numpy as jnp
 from jaxtyping import Array
 
 from .contact import NonlinearModel, Params
-from .switching import SwitchingCoefficients, advance, cycle_map
+from .switching import SwitchingCoefficients, advance, at_operating_point, cycle_map
 
 MAX_PERIOD = 8
 POINCARE = 2 * MAX_PERIOD  # Poincare samples kept after the transient
@@ -69,6 +69,7 @@ def shoot(model: NonlinearModel, coef: SwitchingCoefficients, p: Params, x_start
     reverse mode. (optimistix's Newton gives the same orbits, but measured about 6x slower
     here: its Jacobian path evaluates the map several times per iteration.)
     """
+    coef = at_operating_point(model, coef, p)  # a friction law, once
 
     def value_and_jac(x, q):
         def f(y):
@@ -107,6 +108,7 @@ def shoot(model: NonlinearModel, coef: SwitchingCoefficients, p: Params, x_start
 
 def poincare(model, coef, p, x, count: int = POINCARE):
     """The states at phase 0 of ``count`` successive cycles from ``x`` (``(count, 2)``)."""
+    coef = at_operating_point(model, coef, p)  # a friction law, once
 
     def body(x, _):
         x1 = cycle_map(model, coef, p, x)
@@ -158,6 +160,7 @@ def find_orbit(model, coef, p, x_start, settle_cycles: int = 200) -> Found:
 
     Jittable; the Newton polish starts from the last Poincare sample of that period.
     """
+    coef = at_operating_point(model, coef, p)  # a friction law, once
     blocks = max(1, -(-settle_cycles // POINCARE))
 
     def settled(samples):

@@ -55,6 +55,9 @@ class SwitchingCoefficients(eqx.Module):
     piece: Array
     lo: Array
     hi: Array
+    at_point: bool = eqx.field(static=True, default=False)
+    """True once a friction law has been evaluated at one operating point
+    (:func:`at_operating_point`)."""
 
 
 def substeps_for(model: NonlinearModel, speeds, zetas, samples_per_cycle: int) -> int:
@@ -75,6 +78,7 @@ def substeps_for(model: NonlinearModel, speeds, zetas, samples_per_cycle: int) -
     rate = r * (math.sqrt(b_max) + 2 * zeta * b_max)
     need = max(2, math.ceil(rate / (RH_MAX * samples_per_cycle)),
                min_substeps(model.jump_phases(), samples_per_cycle))
+    need *= lin.friction.substep_factor  # a law that is not smooth on its pieces
     check_substeps(lin, speeds, samples_per_cycle, need)
     return need
 
@@ -83,12 +87,15 @@ def make_switching_grid(model: NonlinearModel, samples_per_cycle: int, substeps:
     return build_grid(model.jump_phases(), samples_per_cycle, substeps)
 
 
-def switching_coefficients(model: NonlinearModel, grid: PhaseGrid,
-                           degree: int = _DEGREE) -> SwitchingCoefficients:
-    """Interpolate the per-slot terms on every smooth piece; evaluate them on the grid."""
+def switching_coefficients(model: NonlinearModel, grid: PhaseGrid, degree: int = _DEGREE,
+                           speed=None, torque=None) -> SwitchingCoefficients:
+    """Interpolate the per-slot terms on every smooth piece; evaluate them on the grid (with
+    a friction law, at the operating point's ``speed`` and ``torque``:
+    :func:`at_operating_point`)."""
     pieces = jnp.asarray(grid.pieces)
     lo, hi = pieces[:-1], pieces[1:]
-    data = model.slot_data(jnp.asarray(chebyshev.nodes(grid.pieces, degree)))  # (P, n, T)
+    data = model.slot_data(jnp.asarray(chebyshev.nodes(grid.pieces, degree)), speed,
+                           torque)  # (P, n, T)
     cheb = chebyshev.coefficients(data, degree).swapaxes(1, 2)  # (P, T, K)
     piece = jnp.asarray(grid.piece_index)[0]  # (M, q): piece of each substep's first point
     start = jnp.asarray(grid.start)
@@ -100,7 +107,9 @@ def switching_coefficients(model: NonlinearModel, grid: PhaseGrid,
 
     g = jnp.stack([at(gauss[..., 0], piece), at(gauss[..., 1], piece)], axis=2)
     return SwitchingCoefficients(grid=grid, gauss=g, start=at(start, piece), end=at(end, piece),
-                                 cheb=cheb, piece=piece, lo=lo, hi=hi)
+                                 cheb=cheb, piece=piece, lo=lo, hi=hi,
+                                 at_point=model.has_law and speed is not None
+                                 and torque is not None)
 
 
 def _clenshaw(c, x):
@@ -109,6 +118,19 @@ def _clenshaw(c, x):
 
 
 compiled_coefficients = eqx.filter_jit(switching_coefficients)
+
+
+def at_operating_point(model: NonlinearModel, coef: SwitchingCoefficients,
+                       p: Params) -> SwitchingCoefficients:
+    """``coef`` with a friction law's ``mu_j`` at the operating point of ``p`` (the law is
+    evaluated at the Chebyshev nodes, as the stiffness is, and interpolated on the same
+    pieces); ``coef`` itself where the friction does not depend on the operating point or
+    ``coef`` is already at its point. :func:`cycle` calls it, so every solver carries the
+    law; the solvers that run many cycles at one point call it once first."""
+    if not model.has_law or coef.at_point:
+        return coef
+    return switching_coefficients(model, coef.grid, coef.cheb.shape[-1] - 1, p.speed,
+                                  p.torque)
 
 
 def _apply(m, x):
@@ -136,6 +158,7 @@ def cycle(model: NonlinearModel, coef: SwitchingCoefficients, p: Params, x0: Arr
     """
     n = model.n_slots
     elastic = model.linear.friction_on_elastic_only
+    coef = at_operating_point(model, coef, p)
     cheb, lo, hi = coef.cheb, coef.lo, coef.hi
 
     def terms_at(tau, idx):
