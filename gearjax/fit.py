@@ -8,11 +8,13 @@ offset ``phi_k`` and an unknown constant offset ``d_k`` (a measurement's zero is
 
 The parameters are kept physical by reparametrisation (``mu = exp(a)``, ``zeta = exp(b)``,
 stiffness scale ``s = exp(c)``) and the least-squares problem is solved by Levenberg-Marquardt
-(optimistix) with forward-mode Jacobians through the solver. Phases are started from a scan of
-the cross-correlation with the model at the initial guess. Standard errors come from the
-Gauss-Newton covariance ``s^2 (J^T J)^-1`` in the physical parameters, ``s^2`` the residual
-variance; a warning is raised when ``J^T J`` is (nearly) singular in a fitted direction or a
-relative standard error exceeds 1: that parameter is not identifiable from the data given.
+(:func:`gearjax.fitting._levenberg_marquardt`, one compiled program that also returns the
+Jacobian for the statistics) with forward-mode Jacobians through the solver. Phases are
+started from a scan of the cross-correlation with the model at the initial guess. Standard
+errors come from the Gauss-Newton covariance ``s^2 (J^T J)^-1`` in the physical parameters,
+``s^2`` the residual variance; a warning is raised when ``J^T J`` is (nearly) singular in a
+fitted direction or a relative standard error exceeds 1: that parameter is not identifiable
+from the data given.
 
 Objectives that are not plain least squares go to optax (``optimizer="lbfgs"``: L-BFGS with
 its zoom line search; or ``"adam"``), on the same parameters (offsets in units of the largest
@@ -36,7 +38,6 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
-import optimistix as optx
 
 from .dynamics.model import DTEModel, Operating
 from .dynamics.periodic import (
@@ -246,6 +247,19 @@ def _model_traces(problem, p, phases, offsets):
     return problem.model_traces(p, phases, offsets)
 
 
+def _traces_at(problem, y, at):
+    """The model traces at ``y``: from the weighted residuals ``at[0]`` where the optimiser
+    returned them (``model = data + r scale_d / weight``), else one model evaluation."""
+    if at is None:
+        theta, phases, offsets = y
+        return _model_traces(problem, problem.physical(theta), phases, offsets)
+    r = np.asarray(at[0])
+    cuts = np.cumsum([d.shape[0] for d in problem.data])[:-1]
+    scale, w = float(problem.scale_d), np.asarray(problem.weights)
+    return [np.asarray(d) + rk * scale / wk
+            for d, rk, wk in zip(problem.data, np.split(r, cuts), w, strict=True)]
+
+
 def fit(
     model: DTEModel,
     traces: list[Trace],
@@ -330,21 +344,20 @@ def fit(
         offsets0.append(off[best])
     theta0 = jnp.log(problem.start[jnp.asarray(problem.fit_idx)])
     y0 = (theta0, jnp.asarray(phases0), jnp.asarray(offsets0))
-    solver = optx.LevenbergMarquardt(rtol=rtol, atol=atol)
     noise_of = _noise_rms if loss == "l2" else _noise_mad
-    y, iterations, converged, stop = _solve(problem, y0, "l2", optimizer, solver, max_steps)
+    y, iterations, converged, stop, at = _solve(problem, y0, "l2", optimizer, max_steps, rtol,
+                                                atol)
     if len(checked) > 1 or loss == "huber":
         # traces may differ in noise: weight each by its own residual level, and refit (the
         # Huber loss needs the residuals in noise levels)
-        theta, phases, offsets = y
-        pred = _model_traces(problem, problem.physical(theta), phases, offsets)
+        pred = _traces_at(problem, y, at)
         n_par = (len(problem.fit_idx) + 2 * len(checked)) / len(checked)
         noise = np.array([noise_of(np.asarray(pk) - c[1], n_par)
                           for pk, c in zip(pred, checked, strict=True)])
         noise = np.maximum(noise, 1e-12 * float(problem.scale_d))
         problem = eqx.tree_at(lambda q: q.weights, problem,
                               jnp.asarray(float(problem.scale_d) / noise))
-        y, more, converged, stop = _solve(problem, y, loss, optimizer, solver, max_steps)
+        y, more, converged, stop, at = _solve(problem, y, loss, optimizer, max_steps, rtol, atol)
         iterations += more
     theta, phases, offsets = y
     p_hat = problem.physical(theta)
@@ -353,7 +366,9 @@ def fit(
 
     # Gauss-Newton covariance s^2 (J^T J)^-1 in the physical parameters (and the nuisances);
     # residuals and Jacobian are both in units of scale_d, which cancels.
-    r, jac = (np.asarray(x) for x in _jacobian(problem, p_hat, phases, offsets))
+    if at is None:
+        at = _jacobian(problem, p_hat, phases, offsets)
+    r, jac = (np.asarray(x) for x in at)
     if not (np.isfinite(r).all() and np.isfinite(jac).all()):
         raise SolverError(f"the residuals or their Jacobian are not finite at the estimate "
                           f"({', '.join(f'{n} = {est[n]:.4g}' for n in fit)}): no standard "
@@ -365,7 +380,7 @@ def fit(
     per = [f"{PER_TRACE}[{k}]" for k in range(n_tr)] if per_trace else None
     for w in warns:
         warnings.warn(w, IdentifiabilityWarning, stacklevel=2)
-    model_traces = [np.asarray(x) for x in _model_traces(problem, p_hat, phases, offsets)]
+    model_traces = [np.asarray(x) for x in _traces_at(problem, y, (r, jac))]
     rms = float(np.sqrt(np.mean(np.concatenate(
         [(mt - c[1]) ** 2 for mt, c in zip(model_traces, checked, strict=True)]))))
     # the residual of the best constant per trace: a fit must explain more than that

@@ -26,7 +26,6 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
-import optimistix as optx
 
 from .dynamics.model import DTEModel, Operating
 from .dynamics.periodic import coefficients_jit, fold_law, make_grid, steady_state
@@ -197,12 +196,13 @@ def fit_runup(
         profile_error=model.profile_error)
     theta0 = jnp.log(problem.start[jnp.asarray(problem.fit_idx)])
     empty = jnp.zeros((0,))
-    solver = optx.LevenbergMarquardt(rtol=1e-8, atol=1e-10)
-    y, iterations, converged, stop = _solve(problem, (theta0, empty, empty), loss, optimizer,
-                                            solver, max_steps)
+    y, iterations, converged, stop, at = _solve(problem, (theta0, empty, empty), loss,
+                                                optimizer, max_steps)
     p_hat = problem.physical(y[0])
     est = {n: float(p_hat[i]) for i, n in enumerate(PARAMETERS)}
-    r, jac = (np.asarray(x) for x in _jacobian(problem, p_hat, empty, empty))
+    if at is None:
+        at = _jacobian(problem, p_hat, empty, empty)
+    r, jac = (np.asarray(x) for x in at)
     if not (np.isfinite(r).all() and np.isfinite(jac).all()):
         raise SolverError("the run-up residuals or their Jacobian are not finite at the "
                           f"estimate ({', '.join(f'{n} = {est[n]:.4g}' for n in fit)})")

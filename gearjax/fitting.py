@@ -1,5 +1,5 @@
 """What every identification in gearjax shares: the fitted names and their start values,
-the optimisers (Levenberg-Marquardt from optimistix; L-BFGS and Adam from optax), the losses,
+the optimisers (Levenberg-Marquardt, one compiled program; L-BFGS and Adam from optax), the losses,
 the Jacobian and the Gauss-Newton statistics.
 
 A problem is any equinox module with ``start`` (the physical parameter vector), ``fit_idx``
@@ -16,7 +16,6 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
-import optimistix as optx
 
 from .errors import GearInputError
 
@@ -85,9 +84,63 @@ def _residuals(y, problem):
 
 
 @eqx.filter_jit
-def _least_squares(problem, solver, y0, max_steps):
-    return optx.least_squares(_residuals, solver, y0, args=problem, max_steps=max_steps,
-                              throw=False, options={"jac": "fwd"})
+def _levenberg_marquardt(problem, y0, max_steps: int, rtol, atol):
+    """Levenberg-Marquardt with Marquardt's diagonal scaling on ``y0 = (theta, phases,
+    offsets)``: ``(y, steps, converged, residuals, jacobian)``.
+
+    One compiled program with one evaluation site: each iteration forms the residuals and
+    their forward-mode Jacobian once, at the trial point (the first iteration at ``y0``), and
+    accepts the step if the cost falls (then the damping ``lambda`` falls by 3, else it
+    doubles). It stops when an accepted step is below ``atol + rtol |y|`` in every entry, or
+    the cost falls by less than ``rtol`` of itself, or ``lambda`` passes 1e12 (no descent
+    left at this precision). The residuals and the Jacobian at the solution come out, the
+    Jacobian in the physical parameters and the nuisances (as :func:`_jacobian`), so the
+    statistics need no second program. (optimistix's LM gave the same estimates but compiled
+    twice as long here: issue 11's cold-fit target.)
+    """
+    theta0, ph0, off0 = y0
+    nf, nt = theta0.size, ph0.size
+    scale = problem.scale_d
+    idx = jnp.asarray(problem.fit_idx)
+
+    def physical(v):  # u = (fitted parameters, phases, offsets / scale_d) from v
+        return jnp.concatenate([jnp.exp(v[:nf]), v[nf:]])
+
+    def twice(u):  # the residuals in u, twice: the Jacobian is taken in u (finite at p = 0)
+        r = problem.residuals(problem.start.at[idx].set(u[:nf]), u[nf:nf + nt],
+                              u[nf + nt:] * scale)
+        return r, r
+
+    v0 = jnp.concatenate([theta0, ph0, off0 / scale])
+    n_res = jax.eval_shape(twice, physical(v0))[0].shape[0]
+
+    def cond(c):
+        return (c[4] < max_steps) & ~c[5]
+
+    def body(c):
+        v, r, jac_u, lam, k, _ = c
+        jac = jac_u.at[:, :nf].multiply(jnp.exp(v[:nf]))  # d/dtheta = p d/dp
+        a, g = jac.T @ jac, jac.T @ r
+        d = jnp.maximum(jnp.diag(a), 1e-30)
+        step = jnp.where(k == 0, 0.0, -jnp.linalg.solve(a + lam * jnp.diag(d), g))
+        v1 = v + step
+        j1, r1 = jax.jacfwd(twice, has_aux=True)(physical(v1))  # one evaluation
+        c0, c1 = 0.5 * r @ r, 0.5 * r1 @ r1
+        _report(c1)
+        ok = jnp.isfinite(c1) & jnp.all(jnp.isfinite(j1)) & ((c1 < c0) | (k == 0))
+        small = jnp.all(jnp.abs(step) <= atol + rtol * jnp.abs(v))
+        done = (k > 0) & ((ok & (small | (c0 - c1 <= rtol * c0))) | (lam > 1e12))
+        v, r, jac_u = (jnp.where(ok, new, old) for old, new in ((v, v1), (r, r1),
+                                                                 (jac_u, j1)))
+        lam = jnp.where(k == 0, lam, jnp.where(ok, lam / 3, lam * 2))
+        return v, r, jac_u, lam, k + 1, done
+
+    init = (v0, jnp.full(n_res, jnp.inf), jnp.zeros((n_res, v0.size)), jnp.asarray(1e-3),
+            jnp.asarray(0), jnp.asarray(False))
+    v, r, jac_u, lam, k, done = jax.lax.while_loop(cond, body, init)
+    theta, phases, offsets = v[:nf], v[nf:nf + nt], v[nf + nt:] * scale
+    jac = jac_u.at[:, nf + nt:].divide(scale)  # the offsets' columns per metre
+    return (theta, phases, offsets), k - 1, done & jnp.isfinite(r @ r), r, jac
 
 
 HUBER_DELTA = 1.345
@@ -168,17 +221,20 @@ def _noise_mad(residual, n_par):
     return float(1.4826 * np.median(np.abs(residual - np.median(residual))))
 
 
-def _solve(problem, y0, loss, optimizer, solver, max_steps):
-    """One pass of the chosen optimiser from ``y0``: ``(y, steps, converged, why)``."""
+def _solve(problem, y0, loss, optimizer, max_steps, rtol=1e-8, atol=1e-10):
+    """One pass of the chosen optimiser from ``y0``: ``(y, steps, converged, why, at)``;
+    ``at``: the residuals and the physical Jacobian at ``y`` where the optimiser has them
+    (Levenberg-Marquardt), else None (then :func:`_jacobian` forms them)."""
     if optimizer == "lm":
-        sol = _least_squares(problem, solver, y0, max_steps)
-        return (sol.value, int(sol.stats["num_steps"]),
-                bool(sol.result == optx.RESULTS.successful), str(sol.result))
+        y, steps, ok, r, jac = _levenberg_marquardt(problem, y0, max_steps, rtol, atol)
+        steps, ok = int(steps), bool(ok)
+        why = "" if ok else f"Levenberg-Marquardt stopped after {steps} steps (max_steps)"
+        return y, steps, ok, why, (r, jac)
     y, steps, g = _optax_minimise(problem, y0, loss, optimizer, max_steps, 1e-9)
     steps, g = int(steps), float(g)
     ok = bool(g <= (1e-9 if optimizer == "lbfgs" else 1e-5))
     why = "" if ok else f"{optimizer} stopped after {steps} steps, relative gradient {g:.3g}"
-    return y, steps, ok, why
+    return y, steps, ok, why, None
 
 
 def _checked_options(model, fit, start: dict, friction_scale, loss, optimizer, max_steps,

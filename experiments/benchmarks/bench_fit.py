@@ -72,7 +72,8 @@ def main():
     t_scipy = time.perf_counter() - t0
     mu_sp, zeta_sp = np.exp(sp.x[:2])
 
-    print("gearjax fit (optimistix LM, forward-mode Jacobian), 3 traces x 600 samples")
+    print("gearjax fit (Levenberg-Marquardt in one compiled program, forward-mode Jacobian), "
+          "3 traces x 600 samples")
     print(f"  cold (compile + fit)  {t_cold:7.2f} s   mu = {cold.estimates['mu']:.5f} "
           f"+- {cold.std_errors['mu']:.5f}, zeta = {cold.estimates['damping_ratio']:.5f} "
           f"+- {cold.std_errors['damping_ratio']:.5f}  (true {MU}, {ZETA})")
