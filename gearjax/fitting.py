@@ -37,11 +37,11 @@ class Progress:
     label = "fit"
 
     @classmethod
-    def report(cls, cost) -> None:
+    def report(cls, cost, evaluations: int = 1) -> None:
         import sys
         import time
 
-        cls.count += 1
+        cls.count += evaluations
         now = time.monotonic()
         if cls.enabled and now - cls.last > 0.5:
             cls.last = now
@@ -83,39 +83,32 @@ def _residuals(y, problem):
     return r
 
 
-@eqx.filter_jit
-def _levenberg_marquardt(problem, y0, max_steps: int, rtol, atol):
-    """Levenberg-Marquardt with Marquardt's diagonal scaling on ``y0 = (theta, phases,
-    offsets)``: ``(y, steps, converged, residuals, jacobian)``.
+LM_CHUNK = 8
+"""Levenberg-Marquardt iterations per compiled call (the progress line is printed between
+calls, so the program has no host callback and the compilation cache can keep it)."""
 
-    One compiled program with one evaluation site: each iteration forms the residuals and
-    their forward-mode Jacobian once, at the trial point (the first iteration at ``y0``), and
-    accepts the step if the cost falls (then the damping ``lambda`` falls by 3, else it
-    doubles). It stops when an accepted step is below ``atol + rtol |y|`` in every entry, or
-    the cost falls by less than ``rtol`` of itself, or ``lambda`` passes 1e12 (no descent
-    left at this precision). The residuals and the Jacobian at the solution come out, the
-    Jacobian in the physical parameters and the nuisances (as :func:`_jacobian`), so the
-    statistics need no second program. (optimistix's LM gave the same estimates but compiled
-    twice as long here: issue 11's cold-fit target.)
-    """
-    theta0, ph0, off0 = y0
-    nf, nt = theta0.size, ph0.size
-    scale = problem.scale_d
+
+def _lm_residuals(problem, nf: int, nt: int):
+    """The residuals in ``u = (fitted parameters, phases, offsets / scale_d)``, twice (value
+    and auxiliary output of one ``jacfwd`` pass)."""
     idx = jnp.asarray(problem.fit_idx)
 
-    def physical(v):  # u = (fitted parameters, phases, offsets / scale_d) from v
-        return jnp.concatenate([jnp.exp(v[:nf]), v[nf:]])
-
-    def twice(u):  # the residuals in u, twice: the Jacobian is taken in u (finite at p = 0)
+    def twice(u):
         r = problem.residuals(problem.start.at[idx].set(u[:nf]), u[nf:nf + nt],
-                              u[nf + nt:] * scale)
+                              u[nf + nt:] * problem.scale_d)
         return r, r
 
-    v0 = jnp.concatenate([theta0, ph0, off0 / scale])
-    n_res = jax.eval_shape(twice, physical(v0))[0].shape[0]
+    return twice
+
+
+@eqx.filter_jit
+def _lm_iterations(problem, state, until, nf: int, nt: int, rtol, atol):
+    """Levenberg-Marquardt iterations from ``state = (v, r, jac_u, lambda, k, done)`` until
+    ``k`` reaches ``until`` or it stops (:func:`_levenberg_marquardt`)."""
+    twice = _lm_residuals(problem, nf, nt)
 
     def cond(c):
-        return (c[4] < max_steps) & ~c[5]
+        return (c[4] < until) & ~c[5]
 
     def body(c):
         v, r, jac_u, lam, k, _ = c
@@ -124,9 +117,9 @@ def _levenberg_marquardt(problem, y0, max_steps: int, rtol, atol):
         d = jnp.maximum(jnp.diag(a), 1e-30)
         step = jnp.where(k == 0, 0.0, -jnp.linalg.solve(a + lam * jnp.diag(d), g))
         v1 = v + step
-        j1, r1 = jax.jacfwd(twice, has_aux=True)(physical(v1))  # one evaluation
+        u1 = jnp.concatenate([jnp.exp(v1[:nf]), v1[nf:]])
+        j1, r1 = jax.jacfwd(twice, has_aux=True)(u1)  # one evaluation
         c0, c1 = 0.5 * r @ r, 0.5 * r1 @ r1
-        _report(c1)
         ok = jnp.isfinite(c1) & jnp.all(jnp.isfinite(j1)) & ((c1 < c0) | (k == 0))
         small = jnp.all(jnp.abs(step) <= atol + rtol * jnp.abs(v))
         done = (k > 0) & ((ok & (small | (c0 - c1 <= rtol * c0))) | (lam > 1e12))
@@ -135,12 +128,46 @@ def _levenberg_marquardt(problem, y0, max_steps: int, rtol, atol):
         lam = jnp.where(k == 0, lam, jnp.where(ok, lam / 3, lam * 2))
         return v, r, jac_u, lam, k + 1, done
 
-    init = (v0, jnp.full(n_res, jnp.inf), jnp.zeros((n_res, v0.size)), jnp.asarray(1e-3),
-            jnp.asarray(0), jnp.asarray(False))
-    v, r, jac_u, lam, k, done = jax.lax.while_loop(cond, body, init)
-    theta, phases, offsets = v[:nf], v[nf:nf + nt], v[nf + nt:] * scale
-    jac = jac_u.at[:, nf + nt:].divide(scale)  # the offsets' columns per metre
-    return (theta, phases, offsets), k - 1, done & jnp.isfinite(r @ r), r, jac
+    return jax.lax.while_loop(cond, body, state)
+
+
+def _levenberg_marquardt(problem, y0, max_steps: int, rtol, atol):
+    """Levenberg-Marquardt with Marquardt's diagonal scaling on ``y0 = (theta, phases,
+    offsets)``: ``(y, steps, converged, residuals, jacobian)``.
+
+    One compiled program (:func:`_lm_iterations`, called for :data:`LM_CHUNK` iterations at
+    a time) with one evaluation site: each iteration forms the residuals and their
+    forward-mode Jacobian once, at the trial point (the first iteration at ``y0``), taken in
+    the physical parameters (finite where one underflows to 0), and accepts the step if the
+    cost falls (then the damping ``lambda`` falls by 3, else it doubles). It stops when an
+    accepted step is below ``atol + rtol |y|`` in every entry, or the cost falls by less than
+    ``rtol`` of itself, or ``lambda`` passes 1e12 (no descent left at this precision). The
+    residuals and the Jacobian at the solution come out, the Jacobian in the physical
+    parameters and the nuisances (as :func:`_jacobian`), so the statistics need no second
+    program. (optimistix's LM gave the same estimates but compiled twice as long here, and
+    the Jacobian for the statistics was a third program: issue 11's cold-fit target.)
+    """
+    theta0, ph0, off0 = (jnp.asarray(a) for a in y0)
+    nf, nt = theta0.size, ph0.size
+    scale = float(problem.scale_d)
+    v0 = jnp.concatenate([theta0, ph0, off0 / scale])
+    u0 = jnp.concatenate([jnp.exp(theta0), ph0, off0 / scale])
+    n_res = jax.eval_shape(_lm_residuals(problem, nf, nt), u0)[0].shape[0]
+    # strongly typed, as the loop returns them: one compile for every call
+    state = (v0, jnp.full(n_res, np.inf, dtype=v0.dtype), jnp.zeros((n_res, v0.size), v0.dtype),
+             jnp.asarray(np.float64(1e-3)), jnp.asarray(np.int32(0)), jnp.asarray(False))
+    while True:
+        before = int(state[4])
+        until = np.int32(min(before + LM_CHUNK, max_steps + 1))
+        state = _lm_iterations(problem, state, until, nf, nt, rtol, atol)
+        r = np.asarray(state[1])
+        Progress.report(0.5 * float(r @ r), int(state[4]) - before)
+        if bool(state[5]) or int(state[4]) > max_steps:
+            break
+    v, jac_u = np.asarray(state[0]), np.array(state[2])
+    jac_u[:, nf + nt:] /= scale  # the offsets' columns per metre
+    y = (jnp.asarray(v[:nf]), jnp.asarray(v[nf:nf + nt]), jnp.asarray(v[nf + nt:] * scale))
+    return y, int(state[4]) - 1, bool(state[5]) and bool(np.isfinite(r @ r)), r, jac_u
 
 
 HUBER_DELTA = 1.345
