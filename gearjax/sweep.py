@@ -2,9 +2,10 @@
 
 Every point of a sweep shares the stiffness model's phase grid and the coefficients at its
 Gauss points (computed once per torque), so a point costs one pass over one mesh cycle of 2x2
-affine maps. Points are batched with ``vmap`` in chunks that bound memory, and each chunk is
-sharded across all JAX devices (``jax.sharding``): one code path for a laptop, a GPU, several
-GPUs, or several hosts after ``jax.distributed.initialize()``.
+affine maps. (The six-DOF pair gives each run of speeds that needs the same substeps its own
+grid: :mod:`gearjax.sweep_six_dof`.) Points are batched with ``vmap`` in chunks that bound
+memory, and each chunk is sharded across all JAX devices (``jax.sharding``): one code path for
+a laptop, a GPU, several GPUs, or several hosts after ``jax.distributed.initialize()``.
 
 The result is an :class:`xarray.Dataset` with labelled dimensions and units (see
 :func:`sweep`); :func:`save` writes it as netCDF.
