@@ -115,3 +115,32 @@ def test_cli_law_runs_the_nonlinear_mesh(capsys):
     assert out["contact"] == "nonlinear" and out["friction_law"] == "iso-tr-14179-2"
     assert out["mesh_power_loss_w"] > 0 and 0.9 < out["efficiency"] < 1
     assert "Coulomb law only" not in captured.err
+
+
+def test_continuation_carries_the_speed_into_the_law():
+    """Pseudo-arclength continuation in speed with a speed-dependent law (Benedict-Kelley):
+    the branch's last orbit is the orbit shot at that speed with the law evaluated there, and
+    not the one with the law frozen at the starting speed."""
+    import gearjax
+    from gearjax.dynamics import shooting as sh
+    from gearjax.dynamics import switching as sw
+    from gearjax.dynamics.contact import params
+    from gearjax.dynamics.continuation import continue_branch
+
+    law = make_law("benedict-kelley", gearjax.load_preset("nasa-art").friction_lubricant())
+    model = DTEModel(EqualSharing(PAIR, KBAR), friction=law)
+    nl, op, coef, p, found, samples, stats = _orbit(model, 60e-6, 14000.0, 1.5, 0.05)
+    branch = continue_branch(model, nl.contact, op, 12500.0, found.orbit.x0,
+                             samples_per_cycle=M, slowest_rpm=6000.0, max_points=12)
+    end = float(branch.speed_rpm[-1])
+    assert end < 13200.0
+    at_end = params(nl, Operating(rpm(end), TORQUE, 1.5, 0.05))
+    x_end = jnp.asarray(branch.x0[-1])
+    right = sh.shoot(nl, coef, at_end, x_end)
+    frozen = sw.at_operating_point(nl, coef, p)  # the law at 14000 rpm
+    wrong = sh.shoot(nl, frozen, at_end, x_end)
+    assert bool(right.converged) and bool(wrong.converged)
+    err = float(jnp.max(jnp.abs(right.x0 - x_end)))
+    gap = float(jnp.max(jnp.abs(wrong.x0 - x_end)))
+    assert err < 1e-8 * float(jnp.max(jnp.abs(x_end))), err
+    assert gap > 1e3 * max(err, 1e-13), (gap, err)
