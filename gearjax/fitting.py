@@ -255,7 +255,9 @@ def _solve(problem, y0, loss, optimizer, max_steps, rtol=1e-8, atol=1e-10):
     if optimizer == "lm":
         y, steps, ok, r, jac = _levenberg_marquardt(problem, y0, max_steps, rtol, atol)
         steps, ok = int(steps), bool(ok)
-        why = "" if ok else f"Levenberg-Marquardt stopped after {steps} steps (max_steps)"
+        why = "" if ok else (f"Levenberg-Marquardt stopped after {steps} steps (max_steps)"
+                             if steps >= max_steps else "Levenberg-Marquardt: the residuals "
+                             "are not finite")
         return y, steps, ok, why, (r, jac)
     y, steps, g = _optax_minimise(problem, y0, loss, optimizer, max_steps, 1e-9)
     steps, g = int(steps), float(g)
