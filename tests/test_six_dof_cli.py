@@ -135,3 +135,14 @@ def test_bad_bearing_values_in_the_gear_file(tmp_path, capsys, line, key):
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and key in err[0]
     assert not out.exists()
+
+
+@pytest.mark.parametrize("value", ["2e8,5e7", "1e8,1e8", "1e8,3 m", "inf,1e8"])
+def test_bad_bearing_stiffness_list_in_sweep(tmp_path, capsys, value):
+    out = tmp_path / "sw"
+    code = main(["sweep", "--speed-rpm", "3000,6000", "--dof", "6", "--stiffness", "ideal",
+                 "--bearing-stiffness", value, "--quiet", "--out", str(out)])
+    assert code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--bearing-stiffness" in err[0], err
+    assert not out.exists()
