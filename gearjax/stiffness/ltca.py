@@ -39,7 +39,7 @@ from jaxtyping import Array, ArrayLike, Float
 
 from ..errors import GearInputError
 from ..geometry import GearPair, involute
-from ._model import StiffnessModel, evaluate_prepared
+from ._model import CHUNK, StiffnessModel, evaluate_prepared
 
 EXTENSION = 0.5
 """How far outside the path (mesh cycles) early or late corner contact is searched."""
@@ -220,19 +220,29 @@ class LoadedContact(StiffnessModel):
         return eqx.tree_at(lambda m: m.kinks, self, jnp.zeros(0))
 
     def _find_kinks(self) -> tuple[float, ...]:
-        """Phases where a pair starts or stops carrying load (kinks), by bisection (all
-        evaluations in one compiled program, :func:`evaluate_prepared`)."""
+        """Phases where a pair starts or stops carrying load (kinks), located to round-off by
+        multisection: each compiled call (:func:`evaluate_prepared`, one chunk of phases)
+        splits every bracket into as many pieces as the chunk allows, so about ten calls
+        place all kinks instead of the 52 of a bisection."""
         model = self.evaluation_model()
         tau = np.linspace(0.0, 1.0, 4097)
         on = evaluate_prepared(model, tau) > 0
         rows, slots = np.nonzero(on[1:] != on[:-1])
         lo, hi = tau[rows], tau[rows + 1]
         start_on = on[rows, slots]
-        for _ in range(52):
-            mid = 0.5 * (lo + hi)
-            now = (evaluate_prepared(model, mid) > 0)[np.arange(mid.size), slots]
-            same = now == start_on
-            lo, hi = np.where(same, mid, lo), np.where(same, hi, mid)
+        per = max(2, CHUNK // max(1, lo.size))
+        frac = np.arange(1, per + 1) / (per + 1)
+        brackets = np.arange(lo.size)
+        for _ in range(64):
+            if lo.size == 0 or np.all(hi - lo <= 4 * np.spacing(np.maximum(abs(lo), 1.0))):
+                break
+            t = lo[:, None] + (hi - lo)[:, None] * frac  # (brackets, per), inside each
+            now = (evaluate_prepared(model, t) > 0)[brackets[:, None], np.arange(per),
+                                                    slots[:, None]]
+            changed = now != start_on[:, None]
+            first = np.where(changed.any(1), changed.argmax(1), per)  # first point past it
+            lo = np.where(first > 0, t[brackets, np.maximum(first - 1, 0)], lo)
+            hi = np.where(first < per, t[brackets, np.minimum(first, per - 1)], hi)
         kinks = {float(x) % 1.0 for x in 0.5 * (lo + hi)}
         # the base curve is held constant outside the path (a kink at entry and exit), and tip
         # relief starts with a kink (linear) or a curvature jump (parabolic)
