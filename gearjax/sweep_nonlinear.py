@@ -39,17 +39,16 @@ from .dynamics.post import order_amplitudes
 from .dynamics.shooting import MAX_PERIOD, find_orbit, minimal_period, poincare, shoot
 from .dynamics.switching import (
     CycleStats,
-    at_operating_point,
     compiled_coefficients,
     cycle,
     make_switching_grid,
+    prepare,
     substeps_for,
 )
 from .errors import GearInputError
 from .sweep import grid_values
 
 DIRECTIONS = ("up", "down")
-_SUBSTEP_CHOICES = (2, 3, 4, 6, 8, 12, 16, 24, 32, 48, 64)
 _JUMP = 0.3  # a shot orbit further than this (relative) from the previous one is re-marched
 CHUNK = 50  # speeds per compiled call (progress granularity)
 
@@ -84,14 +83,17 @@ def _line(model: NonlinearModel, coef_grid, data_out, carry, inputs, settle_cycl
         r, inv_xs, b_hat, mu, zeta, speed, torque, lin_x0, lin_ok, lin_lam, lin_samples = inp
         p = Params(r=r, mu=mu, zeta=zeta, inv_xs=inv_xs, b_hat=b_hat, speed=speed,
                    torque=torque)
-        coef = at_operating_point(model, coef_grid, p)  # a friction law at this speed
         use_linear = lin_ok & (on_linear | ~have_prev)
         start = jnp.where(have_prev, x_prev, lin_x0)
+        zero = jnp.zeros((), lin_x0.dtype)
 
-        def linear(_):
-            return lin_x0, jnp.asarray(1), lin_lam, jnp.asarray(True), jnp.asarray(0)
+        def linear(_):  # exact already: no contact switch on this orbit
+            return (lin_x0, jnp.asarray(1), lin_lam, jnp.asarray(True), jnp.asarray(0),
+                    lin_samples, CycleStats(zero, zero, zero, zero),
+                    jnp.broadcast_to(lin_x0, (MAX_PERIOD, 2)), (zero, zero, zero, zero))
 
         def nonlinear(_):
+            coef = prepare(model, coef_grid, p)  # a friction law and the maps at this speed
             o = shoot(model, coef, p, start, jnp.maximum(period_prev, 1))
             # a Newton step that lands far from the previous orbit has left its branch (big
             # speed steps): march from the previous state instead, as a rig would
@@ -105,45 +107,35 @@ def _line(model: NonlinearModel, coef_grid, data_out, carry, inputs, settle_cycl
                 return (f.orbit.x0, f.orbit.period, f.orbit.multipliers, f.orbit.stable,
                         jnp.asarray(2))
 
-            return jax.lax.cond(o.converged & o.stable & (near | ~have_prev), accept, march,
-                                None)
+            x0, period, lam, stable, how = jax.lax.cond(
+                o.converged & o.stable & (near | ~have_prev), accept, march, None)
+            samples, stats = cycle(model, coef, p, x0)[1:]
+            pts = jax.lax.cond((period == 1) | (period < 0),
+                               lambda _: jnp.broadcast_to(x0, (MAX_PERIOD, 2)),
+                               lambda _: poincare(model, coef, p, x0, MAX_PERIOD), None)
+            period = jnp.where(period > 1, minimal_period(pts, x0, period), period)
 
-        x0, period, lam, stable, how = jax.lax.cond(use_linear, linear, nonlinear, None)
+            def extremes(_):  # min/max of the DTE over all cycles of a period-n orbit
+                def body(_, c):
+                    x, lo, hi, ff, bc = c
+                    x1, s, st = cycle(model, coef, p, x)
+                    return (x1, jnp.minimum(lo, s[:, 0].min()), jnp.maximum(hi, s[:, 0].max()),
+                            ff + st.free_flight, bc + st.back_contact)
 
-        def linear_cycle(_):  # exact already: no contact switch on this orbit
-            zero = jnp.zeros((), x0.dtype)
-            return lin_samples, CycleStats(zero, zero, zero, zero)
+                init = (x0, jnp.inf, -jnp.inf, zero, zero)
+                _, lo, hi, ff, bc = jax.lax.fori_loop(0, jnp.maximum(period, 1), body, init)
+                return lo, hi, ff / jnp.maximum(period, 1), bc
 
-        def nonlinear_cycle(_):
-            return cycle(model, coef, p, x0)[1:]
+            many = jax.lax.cond(period == 1, lambda _: (zero, zero, zero, zero), extremes, None)
+            return x0, period, lam, stable, how, samples, stats, pts, many
 
-        samples, stats = jax.lax.cond(how == 0, linear_cycle, nonlinear_cycle, None)
+        x0, period, lam, stable, how, samples, stats, pts, many = jax.lax.cond(
+            use_linear, linear, nonlinear, None)
         force, _, hb = _forces(model, data_out, samples, p)
-
-        def poincare_points(_):
-            return poincare(model, coef, p, x0, MAX_PERIOD)
-
-        pts = jax.lax.cond((period == 1) | (period < 0),
-                           lambda _: jnp.broadcast_to(x0, (MAX_PERIOD, 2)), poincare_points,
-                           None)
-        period = jnp.where(period > 1, minimal_period(pts, x0, period), period)
-
-        def extremes(_):  # min/max of the DTE over all cycles of a period-n orbit
-            def body(_, c):
-                x, lo, hi, ff, bc = c
-                x1, s, st = cycle(model, coef, p, x)
-                return (x1, jnp.minimum(lo, s[:, 0].min()), jnp.maximum(hi, s[:, 0].max()),
-                        ff + st.free_flight, bc + st.back_contact)
-
-            init = (x0, jnp.inf, -jnp.inf, 0.0, 0.0)
-            _, lo, hi, ff, bc = jax.lax.fori_loop(0, jnp.maximum(period, 1), body, init)
-            return lo, hi, ff / jnp.maximum(period, 1), bc
-
-        def single(_):
-            return (samples[:, 0].min(), samples[:, 0].max(), stats.free_flight,
-                    stats.back_contact + jnp.sum(hb))
-
-        lo, hi, ff, bc = jax.lax.cond(period == 1, single, extremes, None)
+        single = (samples[:, 0].min(), samples[:, 0].max(), stats.free_flight,
+                  stats.back_contact + jnp.sum(hb))
+        lo, hi, ff, bc = (jnp.where(period == 1, a, b) for a, b in zip(single, many,
+                                                                       strict=True))
         pts = pts[:, 0]
         found = period > 0
         bounded = period >= 0
@@ -210,21 +202,12 @@ def nonlinear_sweep(
             contact = Contact.from_pair(lin.pair, backlash, back_side_phase)
             nl = NonlinearModel(lin, contact)
             first = nl if first is None else first
-            coefs: dict[int, object] = {}
-
-            def coef_for(speeds_in_chunk, nl=nl, coefs=coefs):
-                """The grid of the chunk's slowest speed, its substeps rounded up to one of a few
-                values (each a compile); any grid serves a chunk that is surely linear."""
-                if speeds_in_chunk is None and coefs:
-                    return next(iter(coefs.values()))
-                if speeds_in_chunk is None:  # surely linear, nothing compiled yet: the smallest
-                    speeds_in_chunk = [float(np.max(omega))]
-                need = substeps_for(nl, speeds_in_chunk, zetas, m)
-                q = next(v for v in _SUBSTEP_CHOICES if v >= need) if need <= _SUBSTEP_CHOICES[-1] \
-                    else need
-                if q not in coefs:
-                    coefs[q] = compiled_coefficients(nl, make_switching_grid(nl, m, q))
-                return coefs[q]
+            # one grid for every speed, fine enough for the slowest: a pass over the cycle
+            # costs about one step per output interval whatever the substeps (only the few
+            # intervals with a switch are taken substep by substep), so one compiled scan
+            # serves the whole sweep
+            coef = compiled_coefficients(nl, make_switching_grid(
+                nl, m, substeps_for(nl, [float(np.min(omega))], zetas, m)))
 
             # (the forces read the stiffness and error blocks only: any speed serves a law)
             data_out = nl.slot_data(jnp.arange(m) / m, float(omega[0]), float(t))
@@ -244,7 +227,7 @@ def nonlinear_sweep(
                     lin_ok = ok & (xi.min(-1) > 0)
                     for idir, d in enumerate(dirs):
                         order = np.arange(n) if d == "up" else np.arange(n)[::-1]
-                        carry = (jnp.zeros(2), jnp.asarray(1), jnp.asarray(True),
+                        carry = (jnp.zeros(2), jnp.ones((), int), jnp.asarray(True),
                                  jnp.asarray(False))
                         parts = []
                         for c in range(n_chunks):
@@ -257,9 +240,6 @@ def nonlinear_sweep(
                                       jnp.full(CHUNK, t), jnp.asarray(lin_x0[idx_p]),
                                       jnp.asarray(lin_ok[idx_p]), jnp.asarray(lam[idx_p]),
                                       jnp.asarray(lin_samples[idx_p]))
-                            surely_linear = bool(lin_ok[idx].all()) and (
-                                bool(carry[2]) or not bool(carry[3]))
-                            coef = coef_for(None if surely_linear else omega[idx])
                             new_carry, out = _line_jit(nl, coef, data_out, carry, inputs,
                                                        settle_cycles)
                             out = {k: np.asarray(v)[:CHUNK - pad] for k, v in out.items()}

@@ -23,7 +23,7 @@ import jax.numpy as jnp
 from jaxtyping import Array
 
 from .contact import NonlinearModel, Params
-from .switching import SwitchingCoefficients, advance, at_operating_point, cycle_map
+from .switching import Pass, SwitchingCoefficients, advance, cycle_map, prepare
 
 MAX_PERIOD = 8
 POINCARE = 2 * MAX_PERIOD  # Poincare samples kept after the transient
@@ -57,7 +57,20 @@ def power_map(model, coef, p, x, period):
     return advance(model, coef, p, x, period)
 
 
-def shoot(model: NonlinearModel, coef: SwitchingCoefficients, p: Params, x_start: Array,
+@eqx.filter_jit
+def _value_and_jac(model, pre: Pass, x, period):
+    """``P^n(x)`` and ``D P^n(x)`` from one forward-mode pass; compiled on its own, so that
+    each Newton iteration, the final implicit-function step and every solver that shoots
+    share one trace."""
+    def f(y):
+        out = power_map(model, pre, pre.p, y, period)
+        return out, out
+
+    jac, val = jax.jacfwd(f, has_aux=True)(x)
+    return val, jac
+
+
+def shoot(model: NonlinearModel, coef: SwitchingCoefficients | Pass, p: Params, x_start: Array,
           period=1, *, tol: float = 1e-11, max_steps: int = 12) -> Orbit:
     """Newton on ``P^period(x) - x`` from ``x_start``; jittable, ``period`` may be traced.
 
@@ -69,19 +82,15 @@ def shoot(model: NonlinearModel, coef: SwitchingCoefficients, p: Params, x_start
     reverse mode. (optimistix's Newton gives the same orbits, but measured about 6x slower
     here: its Jacobian path evaluates the map several times per iteration.)
     """
-    coef = at_operating_point(model, coef, p)  # a friction law, once
+    pre = prepare(model, coef, p)  # the law and the substep maps, once
+    p = pre.p
 
-    def value_and_jac(x, q):
-        def f(y):
-            out = power_map(model, coef, q, y, period)
-            return out, out
-
-        jac, val = jax.jacfwd(f, has_aux=True)(x)
-        return val, jac
+    def value_and_jac(x, run):
+        return _value_and_jac(model, run, x, period)
 
     def body(c):
         x, k, _, _ = c
-        val, jac = value_and_jac(x, jax.lax.stop_gradient(p))
+        val, jac = value_and_jac(x, jax.lax.stop_gradient(pre))
         dx = jnp.linalg.solve(jac - jnp.eye(2), x - val)
         return x + dx, k + 1, jnp.max(jnp.abs(dx)), jac
 
@@ -93,7 +102,7 @@ def shoot(model: NonlinearModel, coef: SwitchingCoefficients, p: Params, x_start
     init = (x_start, jnp.asarray(0), jnp.asarray(1e300), jnp.eye(2))
     x, _, size, _ = jax.lax.while_loop(cond, body, init)
     x = jax.lax.stop_gradient(x)
-    val, jac = value_and_jac(x, p)  # val carries the derivatives with respect to p
+    val, jac = value_and_jac(x, pre)  # val carries the derivatives with respect to p
     jac = jax.lax.stop_gradient(jac)
     res = val - x
     # the implicit-function step: derivatives with respect to p flow only through here
@@ -108,7 +117,7 @@ def shoot(model: NonlinearModel, coef: SwitchingCoefficients, p: Params, x_start
 
 def poincare(model, coef, p, x, count: int = POINCARE):
     """The states at phase 0 of ``count`` successive cycles from ``x`` (``(count, 2)``)."""
-    coef = at_operating_point(model, coef, p)  # a friction law, once
+    coef = prepare(model, coef, p)  # the law and the substep maps, once
 
     def body(x, _):
         x1 = cycle_map(model, coef, p, x)
@@ -160,7 +169,7 @@ def find_orbit(model, coef, p, x_start, settle_cycles: int = 200) -> Found:
 
     Jittable; the Newton polish starts from the last Poincare sample of that period.
     """
-    coef = at_operating_point(model, coef, p)  # a friction law, once
+    coef = prepare(model, coef, p)  # the law and the substep maps, once
     blocks = max(1, -(-settle_cycles // POINCARE))
 
     def settled(samples):

@@ -148,17 +148,73 @@ class CycleStats(eqx.Module):
     unresolved: Array
 
 
-def cycle(model: NonlinearModel, coef: SwitchingCoefficients, p: Params, x0: Array,
+class Pass(eqx.Module):
+    """What a pass over the cycle at one operating point reuses: the coefficients (a friction
+    law evaluated there), the parameters, and the maps of every substep and output interval
+    in the three uniform regions (drive contact, free flight, back contact). They depend on
+    the operating point, not on the state, so the solvers that run many cycles at one point
+    build them once (:func:`prepare`)."""
+
+    coef: SwitchingCoefficients
+    p: Params
+    maps: Array  # (M, q, 3, 6): each substep's affine map per region
+    composed: Array  # (M, 3, 6): each output interval's
+    prefix: Array  # (M / G, G, 3, 6): from a group's start to each of its intervals' ends
+    start: Array  # (M, T): terms at the start of each interval
+    end: Array  # (M, T): and at its end
+    active: Array  # (M, n): slots with stiffness in the interval
+    smooth: Array  # (M,): no jump inside the interval
+    width: Array  # (M,)
+
+
+def prepare(model: NonlinearModel, coef, p: Params) -> Pass:
+    """The :class:`Pass` of ``coef`` at the operating point ``p`` (``coef`` itself if it is
+    one already: it must then have been prepared for this ``p``)."""
+    if isinstance(coef, Pass):
+        return coef
+    coef = at_operating_point(model, coef, p)
+    n = model.n_slots
+    elastic = model.linear.friction_on_elastic_only
+    grid = coef.grid
+    m, q = grid.samples_per_cycle, grid.substeps
+    widths = jnp.asarray(grid.h).reshape(-1)
+    gauss = coef.gauss.reshape((m * q,) + coef.gauss.shape[2:])
+
+    def uniform(h, hb):  # the maps of every substep in one region, all at once
+        c1 = region_coefficients(gauss[:, 0], h, hb, p, elastic)
+        c2 = region_coefficients(gauss[:, 1], h, hb, p, elastic)
+        return jnp.stack(substep_maps(widths, c1, c2), -1)  # (m q, 6)
+
+    ones, zeros = jnp.ones(n, widths.dtype), jnp.zeros(n, widths.dtype)
+    maps = jnp.stack([uniform(ones, 0.0), uniform(zeros, 0.0), uniform(zeros, 1.0)], 1)
+    maps = maps.reshape(m, q, 3, 6)
+    composed, start, end, active, smooth, width = _blocks(coef, maps, widths.reshape(m, q), n)
+    return Pass(coef=coef, p=p, maps=maps, composed=composed,
+                prefix=_prefix(composed, _group_size(m)), start=start, end=end,
+                active=active, smooth=smooth, width=width)
+
+
+def cycle(model: NonlinearModel, coef: SwitchingCoefficients | Pass, p: Params, x0: Array,
           save: bool = True):
     """One mesh cycle of the nonlinear mesh from the normalised state ``x0 = (xi, xi')``.
+
+    ``coef`` may be a :class:`Pass` prepared for ``p`` (:func:`prepare`), which saves
+    rebuilding the substep maps on every call.
 
     Returns ``(x1, samples, stats)``: the state after the cycle, the states at the output
     phases ``k / M`` (``(M, 2)``, ``samples[0] = x0``; ``None`` unless ``save``) and
     :class:`CycleStats`.
     """
+    return _cycle(model, prepare(model, coef, p), x0, save)
+
+
+@eqx.filter_jit
+def _cycle(model: NonlinearModel, pre: Pass, x0: Array, save: bool):
+    """:func:`cycle` of a prepared pass; compiled on its own, so every solver that runs cycles
+    (and every transformation of it, ``jacfwd`` included) traces its body once."""
     n = model.n_slots
     elastic = model.linear.friction_on_elastic_only
-    coef = at_operating_point(model, coef, p)
+    coef, p = pre.coef, pre.p
     cheb, lo, hi = coef.cheb, coef.lo, coef.hi
 
     def terms_at(tau, idx):
@@ -191,7 +247,7 @@ def cycle(model: NonlinearModel, coef: SwitchingCoefficients, p: Params, x0: Arr
             return ((jnp.sum(hh * active) == 0) & (hhb == 0)).astype(x.dtype)
 
         def keep(_):
-            return x1, jnp.stack([w * free(h, hb), w * hb, 0.0, 0.0])
+            return x1, _plain(jnp.stack([w * free(h, hb), w * hb, 0.0, 0.0]))
 
         def split(_):
             # cubic Hermite of each g on [0, 1] along the old region's flow; its root
@@ -230,35 +286,166 @@ def cycle(model: NonlinearModel, coef: SwitchingCoefficients, p: Params, x0: Arr
             again = jnp.any((g2 > 0) != (new > 0.5)).astype(x.dtype)
             stats = jnp.stack([theta * free(h, hb) + rest * free(hn, hbn),
                                theta * hb + rest * hbn, 1.0, again])
-            return x2, stats
+            return x2, _plain(stats)
 
         x_next, st = jax.lax.cond(jnp.any(crossed), split, keep, None)
         return (x_next, acc + st), None
 
     grid = coef.grid
-    m, q = grid.samples_per_cycle, grid.substeps
-    widths = jnp.asarray(grid.h).reshape(-1)
-    gauss_flat = coef.gauss.reshape((m * q,) + coef.gauss.shape[2:])
+    m = grid.samples_per_cycle
+    fine = (jnp.asarray(grid.start), jnp.asarray(grid.h), coef.gauss, coef.start, coef.end,
+            coef.piece, pre.maps)
+    blocks = (pre.composed, pre.start, pre.end, pre.active, pre.smooth, pre.width)
 
-    def uniform(h, hb):  # the maps of every substep in one region, all at once
-        c1 = region_coefficients(gauss_flat[:, 0], h, hb, p, elastic)
-        c2 = region_coefficients(gauss_flat[:, 1], h, hb, p, elastic)
-        return jnp.stack(substep_maps(widths, c1, c2), -1)  # (m q, 6)
+    def interval(carry, inp):
+        """One output interval: its composed map where no switch can occur in it, else the
+        substeps one by one (see :func:`_blocks`)."""
+        x, acc = carry
+        bmap, start, end, active, smooth, w, fine_inp = inp
+        g0, dg0 = switches(start, x[0], x[1], p, active)
+        hb, free_, uniform, region = _region(g0, dg0, active, n)
+        x1 = _apply(tuple(bmap[region]), x)
+        g1, dg1 = switches(end, x1[0], x1[1], p, active)
+        quick = smooth & uniform & _clear(g0, dg0, g1, dg1, w, p.r)
 
-    ones, zeros = jnp.ones(n, x0.dtype), jnp.zeros(n, x0.dtype)
-    maps = jnp.stack([uniform(ones, 0.0), uniform(zeros, 0.0), uniform(zeros, 1.0)], 1)
-    flat = (jnp.asarray(grid.start).reshape(-1), widths, gauss_flat,
-            coef.start.reshape(m * q, -1), coef.end.reshape(m * q, -1), coef.piece.reshape(-1),
-            maps)
+        def whole(_):
+            return x1, _plain(jnp.stack([w * free_.astype(x.dtype), w * hb, 0.0, 0.0]))
 
-    def step_and_save(carry, inp):
-        carry, _ = substep(carry, inp)
-        return carry, (carry[0] if save else None)
+        def substeps(_):
+            (xq, stq), _ = jax.lax.scan(substep, (x, jnp.zeros(4, x.dtype)), fine_inp)
+            return xq, stq
 
+        x_next, st = jax.lax.cond(quick, whole, substeps, None)
+        return (x_next, acc + st), x_next
+
+    def group(carry, inp):
+        """``G`` output intervals at once where the region of the first holds through all of
+        them with no switch (the states at their ends from the prefix maps, every interval
+        tested as in ``interval``), else interval by interval."""
+        x, acc = carry
+        prefix, per = inp
+        _, start, end, active, smooth, w, _ = per
+        g0, dg0 = switches(start[0], x[0], x[1], p, active[0])
+        _, _, _, region = _region(g0, dg0, active[0], n)
+        ends = _apply(tuple(jnp.moveaxis(prefix[:, region], -1, 0)), x)  # (2, G)
+        starts = jnp.concatenate([x[:, None], ends[:, :-1]], 1)
+        g0s, dg0s = switches(start, starts[0], starts[1], p, active)
+        hbs, frees, uniforms, regions = _region(g0s, dg0s, active, n)
+        g1s, dg1s = switches(end, ends[0], ends[1], p, active)
+        quick = jnp.all(smooth & uniforms & (regions == region)
+                        & _clear(g0s, dg0s, g1s, dg1s, w, p.r))
+
+        def whole(_):
+            st = _plain(jnp.stack([jnp.sum(w * frees), jnp.sum(w * hbs), 0.0, 0.0]))
+            return (ends[:, -1], acc + st), ends.T
+
+        def intervals(_):
+            return jax.lax.scan(interval, (x, acc), per)
+
+        return jax.lax.cond(quick, whole, intervals, None)
+
+    g = _group_size(m)
+    per = (*blocks, fine)
+    grouped = jax.tree_util.tree_map(lambda a: a.reshape((m // g, g) + a.shape[1:]), per)
     acc0 = jnp.zeros(4, dtype=x0.dtype)
-    (x1, acc), saved = jax.lax.scan(step_and_save, (x0, acc0), flat)
-    samples = jnp.concatenate([x0[None], saved[q - 1::q][:-1]]) if save else None
+    (x1, acc), saved = jax.lax.scan(group, (x0, acc0), (pre.prefix, grouped))
+    saved = saved.reshape(m, 2)
+    samples = jnp.concatenate([x0[None], saved[:-1]]) if save else None
     return x1, samples, CycleStats(*acc)
+
+
+_CLEAR = 1e-3
+"""Relative clearance from zero that the control points of a switching function's cubic must
+keep for an output interval to be taken whole (the cubic's own error is below ``(r w)^4 / 384``
+of its scale, and ``(r w)^4 / 20`` is added for it)."""
+
+_GROUP = 16
+"""Output intervals tried at once (:func:`cycle`); the largest divisor of ``M`` up to this."""
+
+
+def _group_size(m: int) -> int:
+    return max(d for d in range(1, min(_GROUP, m) + 1) if m % d == 0)
+
+
+def _region(g, dg, active, n: int):
+    """Back contact, free flight, whether the region is uniform (all active pairs in drive
+    contact, free flight, or back contact) and its index (0, 1, 2) from the switching
+    functions at a state (batched over leading axes)."""
+    side = sides(g, dg)
+    h, hb = side[..., :n], side[..., n]
+    n_on, n_act = jnp.sum(h * active, -1), jnp.sum(active, -1)
+    drive = (n_on == n_act) & (hb == 0)
+    free_ = (n_on == 0) & (hb == 0)
+    back = (n_on == 0) & (hb == 1)
+    return hb, free_, drive | free_ | back, jnp.where(drive, 0, jnp.where(free_, 1, 2))
+
+
+def _clear(g0, dg0, g1, dg1, w, r):
+    """No switching function has a root in an interval of width ``w``: the Bernstein control
+    points of each one's cubic Hermite (values and rates at both ends) keep one sign, clear of
+    zero by more than the cubic's error (batched over leading axes)."""
+    w = jnp.asarray(w)[..., None]
+    ctrl = jnp.stack([g0, g0 + dg0 * w / 3, g1 - dg1 * w / 3, g1])
+    margin = (_CLEAR + (r * w) ** 4 / 20) * jnp.max(jnp.abs(ctrl), 0)
+    return jnp.all((jnp.min(ctrl, 0) > margin) | (jnp.max(ctrl, 0) < -margin), -1)
+
+
+def _prefix(composed, g: int):
+    """Maps from the start of each group of ``g`` intervals to the end of each of its
+    intervals, per region: ``(M / g, g, 3, 6)`` from the intervals' maps ``(M, 3, 6)``."""
+    m = composed.shape[0]
+    rows = composed.reshape((m // g, g) + composed.shape[1:])
+
+    def step(acc, mp):
+        acc = _compose(acc, mp)
+        return acc, acc
+
+    _, rest = jax.lax.scan(step, rows[:, 0], jnp.moveaxis(rows[:, 1:], 1, 0))
+    return jnp.concatenate([rows[:, :1], jnp.moveaxis(rest, 0, 1)], 1)
+
+
+def _plain(stats):
+    """The statistics of a pass carry no derivatives: their tangents are then known zeros,
+    which keeps each scan's carry pattern fixed at the first trace (tracing a pass under
+    ``jacfwd`` would otherwise repeat every nested body until the patterns settle)."""
+    return jax.lax.stop_gradient(stats)
+
+
+def _compose(first, then):
+    """The affine map ``then o first`` (six-component maps on the last axis)."""
+    a11, a12, a13, a21, a22, a23 = (then[..., i] for i in range(6))
+    b11, b12, b13, b21, b22, b23 = (first[..., i] for i in range(6))
+    return jnp.stack([a11 * b11 + a12 * b21, a11 * b12 + a12 * b22, a11 * b13 + a12 * b23 + a13,
+                      a21 * b11 + a22 * b21, a21 * b12 + a22 * b22, a21 * b13 + a22 * b23 + a23],
+                     -1)
+
+
+def _blocks(coef: SwitchingCoefficients, maps, widths, n: int):
+    """What the pass over the cycle needs per output interval to take it in one step.
+
+    In an interval with no jump inside (the terms continuous across its substep edges, the
+    same slots active throughout) and a uniform region (all active pairs in drive contact,
+    free flight, or back contact), the state moves by the composition of its substeps' maps,
+    exactly as substep by substep, unless a switching function has a root in the interval.
+    The switching functions along the flow are smooth there, so the cubic Hermite from their
+    values and rates at the two ends (error ``(r w)^4 / 384``) tells: if the control points of
+    its Bernstein form keep one sign with a margin, no switch occurs and the interval is one
+    step; otherwise (or with a jump inside, or a mixed region) the substeps are taken one by
+    one with every switch located, as before. Near contact loss that is a few intervals per
+    cycle, so a pass costs about ``M`` steps instead of ``M q``.
+
+    Returns the composed maps ``(M, 3, 6)``, the terms at the start and end of each interval,
+    its active slots ``(M, n)``, whether it is smooth ``(M,)`` and its width ``(M,)``.
+    """
+    composed = jax.lax.scan(lambda acc, mp: (_compose(acc, mp), None), maps[:, 0],
+                            jnp.moveaxis(maps[:, 1:], 1, 0))[0]
+    active = (coef.gauss[..., 0, :n] > 0) | (coef.gauss[..., 1, :n] > 0)  # (M, q, n)
+    same = jnp.all(active == active[:, :1], axis=(1, 2))
+    scale = jnp.max(jnp.abs(coef.start), axis=(0, 1)) + jnp.finfo(coef.start.dtype).tiny
+    jump = jnp.abs(coef.end[:, :-1] - coef.start[:, 1:]) / scale  # (M, q - 1, T)
+    smooth = same & (jnp.max(jump, axis=(1, 2), initial=0.0) <= 1e-9)
+    return (composed, coef.start[:, 0], coef.end[:, -1], active[:, 0], smooth,
+            jnp.sum(widths, 1))
 
 
 def cycle_map(model, coef, p, x0):
@@ -268,4 +455,5 @@ def cycle_map(model, coef, p, x0):
 
 def advance(model, coef, p, x0, cycles):
     """``P^cycles(x0)`` (``cycles`` may be traced)."""
-    return jax.lax.fori_loop(0, cycles, lambda _, x: cycle_map(model, coef, p, x), x0)
+    pre = prepare(model, coef, p)
+    return jax.lax.fori_loop(0, cycles, lambda _, x: cycle_map(model, pre, p, x), x0)
