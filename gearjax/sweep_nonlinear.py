@@ -94,7 +94,7 @@ def _line(model: NonlinearModel, coef_grid, data_out, carry, inputs, settle_cycl
 
         def nonlinear(_):
             coef = prepare(model, coef_grid, p)  # a friction law and the maps at this speed
-            o = shoot(model, coef, p, start, jnp.maximum(period_prev, 1))
+            o = shoot(model, coef, p, start, jnp.maximum(period_prev, 1), differentiable=False)
             # a Newton step that lands far from the previous orbit has left its branch (big
             # speed steps): march from the previous state instead, as a rig would
             near = jnp.max(jnp.abs(o.x0 - start)) <= _JUMP * (1 + jnp.max(jnp.abs(start)))
@@ -103,30 +103,32 @@ def _line(model: NonlinearModel, coef_grid, data_out, carry, inputs, settle_cycl
                 return o.x0, o.period, o.multipliers, o.stable, jnp.asarray(1)
 
             def march(_):
-                f = find_orbit(model, coef, p, start, settle_cycles)
+                f = find_orbit(model, coef, p, start, settle_cycles, differentiable=False)
                 return (f.orbit.x0, f.orbit.period, f.orbit.multipliers, f.orbit.stable,
                         jnp.asarray(2))
 
             x0, period, lam, stable, how = jax.lax.cond(
                 o.converged & o.stable & (near | ~have_prev), accept, march, None)
-            samples, stats = cycle(model, coef, p, x0)[1:]
             pts = jax.lax.cond((period == 1) | (period < 0),
                                lambda _: jnp.broadcast_to(x0, (MAX_PERIOD, 2)),
                                lambda _: poincare(model, coef, p, x0, MAX_PERIOD), None)
             period = jnp.where(period > 1, minimal_period(pts, x0, period), period)
 
-            def extremes(_):  # min/max of the DTE over all cycles of a period-n orbit
-                def body(_, c):
-                    x, lo, hi, ff, bc = c
-                    x1, s, st = cycle(model, coef, p, x)
-                    return (x1, jnp.minimum(lo, s[:, 0].min()), jnp.maximum(hi, s[:, 0].max()),
-                            ff + st.free_flight, bc + st.back_contact)
+            def body(i, c):  # every cycle of a period-n orbit: samples of the first, extremes
+                x, s0, st0, lo, hi, ff, bc = c
+                x1, s, st = cycle(model, coef, p, x)
+                first = i == 0
+                s0 = jnp.where(first, s, s0)
+                st0 = jax.tree_util.tree_map(lambda a, b: jnp.where(first, a, b), st, st0)
+                return (x1, s0, st0, jnp.minimum(lo, s[:, 0].min()),
+                        jnp.maximum(hi, s[:, 0].max()), ff + st.free_flight,
+                        bc + st.back_contact)
 
-                init = (x0, jnp.inf, -jnp.inf, zero, zero)
-                _, lo, hi, ff, bc = jax.lax.fori_loop(0, jnp.maximum(period, 1), body, init)
-                return lo, hi, ff / jnp.maximum(period, 1), bc
-
-            many = jax.lax.cond(period == 1, lambda _: (zero, zero, zero, zero), extremes, None)
+            init = (x0, lin_samples, CycleStats(zero, zero, zero, zero), jnp.inf, -jnp.inf,
+                    zero, zero)
+            n_cycles = jnp.maximum(period, 1)
+            _, samples, stats, lo, hi, ff, bc = jax.lax.fori_loop(0, n_cycles, body, init)
+            many = (lo, hi, ff / n_cycles, bc)
             return x0, period, lam, stable, how, samples, stats, pts, many
 
         x0, period, lam, stable, how, samples, stats, pts, many = jax.lax.cond(

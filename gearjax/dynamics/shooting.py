@@ -71,7 +71,8 @@ def _value_and_jac(model, pre: Pass, x, period):
 
 
 def shoot(model: NonlinearModel, coef: SwitchingCoefficients | Pass, p: Params, x_start: Array,
-          period=1, *, tol: float = 1e-11, max_steps: int = 12) -> Orbit:
+          period=1, *, tol: float = 1e-11, max_steps: int = 12,
+          differentiable: bool = True) -> Orbit:
     """Newton on ``P^period(x) - x`` from ``x_start``; jittable, ``period`` may be traced.
 
     Each iteration takes ``P^n`` and its Jacobian ``D P^n`` from one forward-mode pass
@@ -81,6 +82,11 @@ def shoot(model: NonlinearModel, coef: SwitchingCoefficients | Pass, p: Params, 
     implicit-function derivative ``dx/dtheta = -(D P^n - I)^-1 dP^n/dtheta`` in forward and
     reverse mode. (optimistix's Newton gives the same orbits, but measured about 6x slower
     here: its Jacobian path evaluates the map several times per iteration.)
+
+    With ``differentiable=False`` (callers that need no derivatives of the orbit, such as the
+    sweeps) the last Newton iteration's Jacobian serves for the multipliers and no pass
+    follows the loop: the orbit moves by the square of the last step (below 1e-20) and the
+    compiled program holds one copy of the map fewer.
     """
     pre = prepare(model, coef, p)  # the law and the substep maps, once
     p = pre.p
@@ -89,24 +95,27 @@ def shoot(model: NonlinearModel, coef: SwitchingCoefficients | Pass, p: Params, 
         return _value_and_jac(model, run, x, period)
 
     def body(c):
-        x, k, _, _ = c
+        x, k, _, _, _ = c
         val, jac = value_and_jac(x, jax.lax.stop_gradient(pre))
         dx = jnp.linalg.solve(jac - jnp.eye(2), x - val)
-        return x + dx, k + 1, jnp.max(jnp.abs(dx)), jac
+        return x + dx, k + 1, jnp.max(jnp.abs(dx)), jac, val - x
 
     def cond(c):
-        x, k, size, _ = c
+        x, k, size, _, _ = c
         return (k < max_steps) & (size > tol * (1 + jnp.max(jnp.abs(x)))) & jnp.isfinite(size)
 
     x_start = jax.lax.stop_gradient(x_start)
-    init = (x_start, jnp.asarray(0), jnp.asarray(1e300), jnp.eye(2))
-    x, _, size, _ = jax.lax.while_loop(cond, body, init)
+    init = (x_start, jnp.asarray(0), jnp.asarray(1e300), jnp.eye(2), jnp.zeros_like(x_start))
+    x, _, size, jac, res = jax.lax.while_loop(cond, body, init)
     x = jax.lax.stop_gradient(x)
-    val, jac = value_and_jac(x, pre)  # val carries the derivatives with respect to p
-    jac = jax.lax.stop_gradient(jac)
-    res = val - x
-    # the implicit-function step: derivatives with respect to p flow only through here
-    x0 = x - jnp.linalg.solve(jac - jnp.eye(2), res)
+    if differentiable:
+        val, jac = value_and_jac(x, pre)  # val carries the derivatives with respect to p
+        jac = jax.lax.stop_gradient(jac)
+        res = val - x
+        # the implicit-function step: derivatives with respect to p flow only through here
+        x0 = x - jnp.linalg.solve(jac - jnp.eye(2), res)
+    else:
+        x0 = x
     lam = _multipliers(jac)
     scale = 1 + jnp.max(jnp.abs(x))
     ok = jnp.all(jnp.isfinite(x0)) & (jnp.max(jnp.abs(res)) <= 1e-7 * scale) & (
@@ -163,11 +172,13 @@ class Found(eqx.Module):
     poincare: Array
 
 
-def find_orbit(model, coef, p, x_start, settle_cycles: int = 200) -> Found:
+def find_orbit(model, coef, p, x_start, settle_cycles: int = 200, *,
+               differentiable: bool = True) -> Found:
     """March from ``x_start`` until the Poincare samples repeat (at most ``settle_cycles``
     cycles beyond the first block of POINCARE), read the period, shoot ``P^period``.
 
-    Jittable; the Newton polish starts from the last Poincare sample of that period.
+    Jittable; the Newton polish starts from the last Poincare sample of that period
+    (``differentiable`` as in :func:`shoot`).
     """
     coef = prepare(model, coef, p)  # the law and the substep maps, once
     blocks = max(1, -(-settle_cycles // POINCARE))
@@ -178,22 +189,24 @@ def find_orbit(model, coef, p, x_start, settle_cycles: int = 200) -> Found:
 
     def cond(c):
         k, samples = c
-        return (k <= blocks) & ~settled(samples)
+        return (k == 0) | ((k <= blocks) & ~settled(samples))
 
-    def body(c):
+    def body(c):  # the first block starts from x_start
         k, samples = c
         return k + 1, poincare(model, coef, p, samples[-1])
 
-    first = poincare(model, coef, p, x_start)
-    _, samples = jax.lax.while_loop(cond, body, (jnp.asarray(1), first))
+    init = jnp.broadcast_to(jax.lax.stop_gradient(x_start), (POINCARE, 2))
+    _, samples = jax.lax.while_loop(cond, body, (jnp.asarray(0), init))
     period = detect_period(samples)
     diverged = ~jnp.all(jnp.isfinite(samples)) | (jnp.max(jnp.abs(samples[:, 0])) > UNBOUNDED)
     period = jnp.where(diverged, -1, period)
     start = samples[-1]
-    orbit = shoot(model, coef, p, start, jnp.maximum(period, 1))
+    orbit = shoot(model, coef, p, start, jnp.maximum(period, 1),
+                  differentiable=differentiable)
     # still settling (a multiplier near 1, close to a fold): Newton finds the orbit anyway
     period = jnp.where((period == 0) & orbit.converged & orbit.stable, 1, period)
-    points = poincare(model, coef, p, orbit.x0, MAX_PERIOD)
+    points = jax.lax.cond(period > 1, lambda _: poincare(model, coef, p, orbit.x0, MAX_PERIOD),
+                          lambda _: jnp.broadcast_to(orbit.x0, (MAX_PERIOD, 2)), None)
     period = jnp.where(period > 1, minimal_period(points, orbit.x0, period), period)
     none = period <= 0
     orbit = Orbit(x0=jnp.where(none, start, orbit.x0), period=period,

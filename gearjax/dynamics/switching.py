@@ -17,7 +17,19 @@ makes that a grazing double crossing within 1/125 of a natural period) is counte
 The coefficients at arbitrary phases (the split points) come from Chebyshev interpolants of
 the per-slot terms on every smooth piece, as in the linear ``cycle_coefficients``.
 
-
+Most of a cycle has no switch, so a pass does not visit every substep. The substep maps of the
+two regions that fill almost all of a cycle (every active pair in drive contact; free flight,
+a parabola) are built once per operating point (:class:`Pass`, :func:`prepare`) and composed
+per output interval and, within groups of 16 intervals, from the group's start to each
+interval's end. A group is taken in one step when the region it starts in holds through every
+interval with no root of any switching function: the Bernstein control points of each
+function's cubic Hermite over each interval (its values and rates at both ends, error
+``(r w)^4 / 384``) keep one sign, clear of zero by more than that error. Otherwise its
+intervals are taken one by one with the same test, and an interval that fails it (a switch,
+a jump inside, back contact, a mixed region) substep by substep as described above. The
+composed maps are the products of the substep maps, so the result is that of the substep
+pass to round-off (5e-10 of the peak-to-peak over the main job), at about ``M / 16 + 2 k``
+steps per cycle for ``k`` switches instead of ``M q``.
 """
 
 from __future__ import annotations
@@ -151,15 +163,16 @@ class CycleStats(eqx.Module):
 class Pass(eqx.Module):
     """What a pass over the cycle at one operating point reuses: the coefficients (a friction
     law evaluated there), the parameters, and the maps of every substep and output interval
-    in the three uniform regions (drive contact, free flight, back contact). They depend on
+    in the two regions that fill almost all of a cycle (every active pair in drive contact,
+    and free flight; back contact is rare and built where it happens). They depend on
     the operating point, not on the state, so the solvers that run many cycles at one point
     build them once (:func:`prepare`)."""
 
     coef: SwitchingCoefficients
     p: Params
-    maps: Array  # (M, q, 3, 6): each substep's affine map per region
-    composed: Array  # (M, 3, 6): each output interval's
-    prefix: Array  # (M / G, G, 3, 6): from a group's start to each of its intervals' ends
+    maps: Array  # (M, q, 2, 6): each substep's affine map, drive contact and free flight
+    composed: Array  # (M, 2, 6): each output interval's
+    prefix: Array  # (M / G, G, 2, 6): from a group's start to each of its intervals' ends
     start: Array  # (M, T): terms at the start of each interval
     end: Array  # (M, T): and at its end
     active: Array  # (M, n): slots with stiffness in the interval
@@ -185,9 +198,12 @@ def prepare(model: NonlinearModel, coef, p: Params) -> Pass:
         c2 = region_coefficients(gauss[:, 1], h, hb, p, elastic)
         return jnp.stack(substep_maps(widths, c1, c2), -1)  # (m q, 6)
 
-    ones, zeros = jnp.ones(n, widths.dtype), jnp.zeros(n, widths.dtype)
-    maps = jnp.stack([uniform(ones, 0.0), uniform(zeros, 0.0), uniform(zeros, 1.0)], 1)
-    maps = maps.reshape(m, q, 3, 6)
+    # free flight: xi'' = r^2 (the load alone), a parabola
+    r2 = p.r**2 * jnp.ones_like(widths)
+    free = jnp.stack([jnp.ones_like(widths), widths, 0.5 * r2 * widths**2,
+                      jnp.zeros_like(widths), jnp.ones_like(widths), r2 * widths], -1)
+    maps = jnp.stack([uniform(jnp.ones(n, widths.dtype), 0.0), free], 1)
+    maps = maps.reshape(m, q, 2, 6)
     composed, start, end, active, smooth, width = _blocks(coef, maps, widths.reshape(m, q), n)
     return Pass(coef=coef, p=p, maps=maps, composed=composed,
                 prefix=_prefix(composed, _group_size(m)), start=start, end=end,
@@ -235,10 +251,10 @@ def _cycle(model: NonlinearModel, pre: Pass, x0: Array, save: bool):
         n_on, n_act = jnp.sum(h * active), jnp.sum(active)
         drive = (n_on == n_act) & (hb == 0)
         free_ = (n_on == 0) & (hb == 0)
-        back = (n_on == 0) & (hb == 1)
-        region = jnp.where(drive, 0, jnp.where(free_, 1, 2))
-        # a uniform region uses its precomputed map; a mixed one (profile errors) is built here
-        x1 = jax.lax.cond(drive | free_ | back, lambda: _apply(tuple(maps[region]), x),
+        region = jnp.where(drive, 0, 1)
+        # drive contact and free flight use their precomputed maps; back contact and a mixed
+        # region (profile errors) are built here
+        x1 = jax.lax.cond(drive | free_, lambda: _apply(tuple(maps[region]), x),
                           lambda: flow(x, w, gauss[0], gauss[1], h, hb))
         g1, dg1 = switches(end, x1[0], x1[1], p, active)
         crossed = (g1 > 0) != (side > 0.5)
@@ -250,37 +266,38 @@ def _cycle(model: NonlinearModel, pre: Pass, x0: Array, save: bool):
             return x1, _plain(jnp.stack([w * free(h, hb), w * hb, 0.0, 0.0]))
 
         def split(_):
-            # cubic Hermite of each g on [0, 1] along the old region's flow; its root
-            a0, a1, b0, b1 = g0, g1, dg0 * w, dg1 * w
-            s = jnp.clip(a0 / jnp.where(a0 != a1, a0 - a1, 1.0), 0.0, 1.0)
-            for _ in range(5):
+            # cubic Hermite of each g on [0, 1] along the old region's flow; its root (a
+            # guess only, so no derivatives: the Newton step below makes it exact)
+            a0, a1, b0, b1 = jax.lax.stop_gradient((g0, g1, dg0 * w, dg1 * w))
+
+            def hermite_newton(_, s):
                 s2, s3 = s * s, s * s * s
                 val = ((2 * s3 - 3 * s2 + 1) * a0 + (s3 - 2 * s2 + s) * b0
                        + (-2 * s3 + 3 * s2) * a1 + (s3 - s2) * b1)
                 der = ((6 * s2 - 6 * s) * a0 + (3 * s2 - 4 * s + 1) * b0
                        + (-6 * s2 + 6 * s) * a1 + (3 * s2 - 2 * s) * b1)
-                s = jnp.clip(s - val / jnp.where(der != 0, der, 1.0), 0.0, 1.0)
+                return jnp.clip(s - val / jnp.where(der != 0, der, 1.0), 0.0, 1.0)
+
+            s = jnp.clip(a0 / jnp.where(a0 != a1, a0 - a1, 1.0), 0.0, 1.0)
+            s = jax.lax.fori_loop(0, 5, hermite_newton, s)
             s = jnp.where(crossed, s, 2.0)
             i = jnp.argmin(s)
-            theta = jax.lax.stop_gradient(s[i]) * w
+            theta = s[i] * w
             # Magnus to the guess, then one Newton step (exact derivative by the IFT form)
-            ta = terms_at(tau0 + _GAUSS * theta, idx)
-            tb = terms_at(tau0 + (1 - _GAUSS) * theta, idx)
+            ta, tb, tt = terms_at(tau0 + jnp.stack([_GAUSS, 1 - _GAUSS, 1.0]) * theta, idx)
             xt = flow(x, theta, ta, tb, h, hb)
-            tt = terms_at(tau0 + theta, idx)
             gt, dgt = switches(tt, xt[0], xt[1], p, active)
             alpha, gamma, phi = region_coefficients(tt, h, hb, p, elastic)
             step = -gt[i] / jnp.where(dgt[i] != 0, dgt[i], 1.0)
             step = jnp.clip(step, -theta, w - theta)
             theta = theta + step
             xs = xt + step * jnp.stack([xt[1], alpha * xt[0] + gamma * xt[1] + phi])
-            ts_ = terms_at(tau0 + theta, idx)
+            rest = w - theta
+            ts_, ra, rb = terms_at(tau0 + theta + jnp.stack([0.0, _GAUSS, 1 - _GAUSS]) * rest,
+                                   idx)
             gs, dgs = switches(ts_, xs[0], xs[1], p, active)
             new = sides(gs, dgs)
             hn, hbn = new[:n], new[n]
-            rest = w - theta
-            ra = terms_at(tau0 + theta + _GAUSS * rest, idx)
-            rb = terms_at(tau0 + theta + (1 - _GAUSS) * rest, idx)
             x2 = flow(xs, rest, ra, rb, hn, hbn)
             g2, _ = switches(end, x2[0], x2[1], p, active)
             again = jnp.any((g2 > 0) != (new > 0.5)).astype(x.dtype)
@@ -368,16 +385,15 @@ def _group_size(m: int) -> int:
 
 
 def _region(g, dg, active, n: int):
-    """Back contact, free flight, whether the region is uniform (all active pairs in drive
-    contact, free flight, or back contact) and its index (0, 1, 2) from the switching
-    functions at a state (batched over leading axes)."""
+    """Back contact, free flight, whether the region has precomputed maps (all active pairs
+    in drive contact, or free flight) and its index there (0, 1) from the switching functions
+    at a state (batched over leading axes)."""
     side = sides(g, dg)
     h, hb = side[..., :n], side[..., n]
     n_on, n_act = jnp.sum(h * active, -1), jnp.sum(active, -1)
     drive = (n_on == n_act) & (hb == 0)
     free_ = (n_on == 0) & (hb == 0)
-    back = (n_on == 0) & (hb == 1)
-    return hb, free_, drive | free_ | back, jnp.where(drive, 0, jnp.where(free_, 1, 2))
+    return hb, free_, drive | free_, jnp.where(drive, 0, 1)
 
 
 def _clear(g0, dg0, g1, dg1, w, r):
@@ -392,7 +408,7 @@ def _clear(g0, dg0, g1, dg1, w, r):
 
 def _prefix(composed, g: int):
     """Maps from the start of each group of ``g`` intervals to the end of each of its
-    intervals, per region: ``(M / g, g, 3, 6)`` from the intervals' maps ``(M, 3, 6)``."""
+    intervals, per region: ``(M / g, g, 2, 6)`` from the intervals' maps ``(M, 2, 6)``."""
     m = composed.shape[0]
     rows = composed.reshape((m // g, g) + composed.shape[1:])
 
@@ -424,17 +440,17 @@ def _blocks(coef: SwitchingCoefficients, maps, widths, n: int):
     """What the pass over the cycle needs per output interval to take it in one step.
 
     In an interval with no jump inside (the terms continuous across its substep edges, the
-    same slots active throughout) and a uniform region (all active pairs in drive contact,
-    free flight, or back contact), the state moves by the composition of its substeps' maps,
+    same slots active throughout) and a region with precomputed maps (all active pairs in
+    drive contact, or free flight), the state moves by the composition of its substeps' maps,
     exactly as substep by substep, unless a switching function has a root in the interval.
     The switching functions along the flow are smooth there, so the cubic Hermite from their
     values and rates at the two ends (error ``(r w)^4 / 384``) tells: if the control points of
     its Bernstein form keep one sign with a margin, no switch occurs and the interval is one
-    step; otherwise (or with a jump inside, or a mixed region) the substeps are taken one by
-    one with every switch located, as before. Near contact loss that is a few intervals per
-    cycle, so a pass costs about ``M`` steps instead of ``M q``.
+    step; otherwise (a jump inside, back contact, a mixed region) the substeps are taken one
+    by one with every switch located, as before. Near contact loss that is a few intervals
+    per cycle, so a pass costs about ``M`` steps instead of ``M q``.
 
-    Returns the composed maps ``(M, 3, 6)``, the terms at the start and end of each interval,
+    Returns the composed maps ``(M, 2, 6)``, the terms at the start and end of each interval,
     its active slots ``(M, n)``, whether it is smooth ``(M,)`` and its width ``(M,)``.
     """
     composed = jax.lax.scan(lambda acc, mp: (_compose(acc, mp), None), maps[:, 0],
