@@ -48,6 +48,31 @@ def test_orbit_matches_scipy_event_reference(ideal, backlash, speed, expect_back
     assert abs(np.ptp(ref[:, 0]) - ptp) < 1e-6 * ptp
 
 
+@pytest.mark.parametrize("backlash", [60e-6, 8e-6])  # free flight; and back-side impacts
+def test_whole_intervals_equal_the_substep_pass(ideal, backlash):
+    """Intervals and groups taken in one composed step where no switch can occur give the pass
+    that visits every substep (``whole=False``), to round-off, with the Jacobian (shooting's
+    monodromy) too; and most of the cycle is taken whole."""
+    nl, op, coef, p, found, samples, stats = _orbit(ideal, backlash, 13300.0, 0.1, 0.05)
+    x0 = found.orbit.x0
+
+    def run(whole):
+        pre = sw.prepare(nl, coef, p, whole=whole)
+        f = jax.jit(lambda x: sw.cycle(nl, pre, p, x))
+        jac = jax.jit(jax.jacfwd(lambda x: sw.cycle_map(nl, pre, p, x)))
+        return f(x0), np.asarray(jac(x0))
+
+    (x1, s1, st1), j1 = run(True)
+    (x2, s2, st2), j2 = run(False)
+    scale = float(np.ptp(np.asarray(s2[:, 0])))
+    assert float(st2.switches) >= 2  # the orbit does switch
+    assert np.max(np.abs(np.asarray(s1) - np.asarray(s2))) < 1e-12 * scale
+    assert np.max(np.abs(np.asarray(x1) - np.asarray(x2))) < 1e-12 * scale
+    assert np.max(np.abs(j1 - j2)) < 1e-10 * (1 + np.max(np.abs(j2)))
+    for a, b in zip(st1.__dict__.values(), st2.__dict__.values(), strict=True):
+        assert float(a) == pytest.approx(float(b), abs=1e-12)
+
+
 def test_linear_limit_equals_magnus(ideal):
     op = Operating(rpm(6000.0), TORQUE, 0.1, 0.05)
     lin = periodic_response(ideal, op, M)

@@ -178,11 +178,15 @@ class Pass(eqx.Module):
     active: Array  # (M, n): slots with stiffness in the interval
     smooth: Array  # (M,): no jump inside the interval
     width: Array  # (M,)
+    whole: bool = eqx.field(static=True, default=True)
+    """Take intervals and groups whole where no switch can occur (False: every substep, the
+    reference the tests compare with)."""
 
 
-def prepare(model: NonlinearModel, coef, p: Params) -> Pass:
+def prepare(model: NonlinearModel, coef, p: Params, whole: bool = True) -> Pass:
     """The :class:`Pass` of ``coef`` at the operating point ``p`` (``coef`` itself if it is
-    one already: it must then have been prepared for this ``p``)."""
+    one already: it must then have been prepared for this ``p``); ``whole`` as in
+    :attr:`Pass.whole`."""
     if isinstance(coef, Pass):
         return coef
     coef = at_operating_point(model, coef, p)
@@ -207,7 +211,7 @@ def prepare(model: NonlinearModel, coef, p: Params) -> Pass:
     composed, start, end, active, smooth, width = _blocks(coef, maps, widths.reshape(m, q), n)
     return Pass(coef=coef, p=p, maps=maps, composed=composed,
                 prefix=_prefix(composed, _group_size(m)), start=start, end=end,
-                active=active, smooth=smooth, width=width)
+                active=active, smooth=smooth, width=width, whole=whole)
 
 
 def cycle(model: NonlinearModel, coef: SwitchingCoefficients | Pass, p: Params, x0: Array,
@@ -323,7 +327,7 @@ def _cycle(model: NonlinearModel, pre: Pass, x0: Array, save: bool):
         hb, free_, uniform, region = _region(g0, dg0, active, n)
         x1 = _apply(tuple(bmap[region]), x)
         g1, dg1 = switches(end, x1[0], x1[1], p, active)
-        quick = smooth & uniform & _clear(g0, dg0, g1, dg1, w, p.r)
+        quick = smooth & uniform & _clear(g0, dg0, g1, dg1, w, p.r) & pre.whole
 
         def whole(_):
             return x1, _plain(jnp.stack([w * free_.astype(x.dtype), w * hb, 0.0, 0.0]))
@@ -349,7 +353,7 @@ def _cycle(model: NonlinearModel, pre: Pass, x0: Array, save: bool):
         g0s, dg0s = switches(start, starts[0], starts[1], p, active)
         hbs, frees, uniforms, regions = _region(g0s, dg0s, active, n)
         g1s, dg1s = switches(end, ends[0], ends[1], p, active)
-        quick = jnp.all(smooth & uniforms & (regions == region)
+        quick = pre.whole & jnp.all(smooth & uniforms & (regions == region)
                         & _clear(g0s, dg0s, g1s, dg1s, w, p.r))
 
         def whole(_):
