@@ -89,14 +89,10 @@ def shoot(model: NonlinearModel, coef: SwitchingCoefficients | Pass, p: Params, 
     compiled program holds one copy of the map fewer.
     """
     pre = prepare(model, coef, p)  # the law and the substep maps, once
-    p = pre.p
-
-    def value_and_jac(x, run):
-        return _value_and_jac(model, run, x, period)
 
     def body(c):
         x, k, _, _, _ = c
-        val, jac = value_and_jac(x, jax.lax.stop_gradient(pre))
+        val, jac = _value_and_jac(model, jax.lax.stop_gradient(pre), x, period)
         dx = jnp.linalg.solve(jac - jnp.eye(2), x - val)
         return x + dx, k + 1, jnp.max(jnp.abs(dx)), jac, val - x
 
@@ -109,7 +105,7 @@ def shoot(model: NonlinearModel, coef: SwitchingCoefficients | Pass, p: Params, 
     x, _, size, jac, res = jax.lax.while_loop(cond, body, init)
     x = jax.lax.stop_gradient(x)
     if differentiable:
-        val, jac = value_and_jac(x, pre)  # val carries the derivatives with respect to p
+        val, jac = _value_and_jac(model, pre, x, period)  # carries d/dp
         jac = jax.lax.stop_gradient(jac)
         res = val - x
         # the implicit-function step: derivatives with respect to p flow only through here

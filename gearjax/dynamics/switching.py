@@ -45,7 +45,7 @@ from jaxtyping import Array
 from .. import chebyshev
 from .contact import NonlinearModel, Params, region_coefficients, sides, switches
 from .grid import PhaseGrid, build_grid, min_substeps
-from .periodic import RH_MAX, check_substeps, substep_maps
+from .periodic import RH_MAX, _matmul_aff, check_substeps, substep_maps
 
 _GAUSS = 0.5 - math.sqrt(3) / 6
 _DEGREE = 16
@@ -251,14 +251,10 @@ def _cycle(model: NonlinearModel, pre: Pass, x0: Array, save: bool):
         active = (gauss[0, :n] > 0) | (gauss[1, :n] > 0)
         g0, dg0 = switches(start, x[0], x[1], p, active)
         side = sides(g0, dg0)
-        h, hb = side[:n], side[n]
-        n_on, n_act = jnp.sum(h * active), jnp.sum(active)
-        drive = (n_on == n_act) & (hb == 0)
-        free_ = (n_on == 0) & (hb == 0)
-        region = jnp.where(drive, 0, 1)
+        h, hb, _, known, region = _region(side, active, n)
         # drive contact and free flight use their precomputed maps; back contact and a mixed
         # region (profile errors) are built here
-        x1 = jax.lax.cond(drive | free_, lambda: _apply(tuple(maps[region]), x),
+        x1 = jax.lax.cond(known, lambda: _apply(tuple(maps[region]), x),
                           lambda: flow(x, w, gauss[0], gauss[1], h, hb))
         g1, dg1 = switches(end, x1[0], x1[1], p, active)
         crossed = (g1 > 0) != (side > 0.5)
@@ -324,7 +320,7 @@ def _cycle(model: NonlinearModel, pre: Pass, x0: Array, save: bool):
         x, acc = carry
         bmap, start, end, active, smooth, w, fine_inp = inp
         g0, dg0 = switches(start, x[0], x[1], p, active)
-        hb, free_, uniform, region = _region(g0, dg0, active, n)
+        _, hb, free_, uniform, region = _region(sides(g0, dg0), active, n)
         x1 = _apply(tuple(bmap[region]), x)
         g1, dg1 = switches(end, x1[0], x1[1], p, active)
         quick = smooth & uniform & _clear(g0, dg0, g1, dg1, w, p.r) & pre.whole
@@ -347,11 +343,11 @@ def _cycle(model: NonlinearModel, pre: Pass, x0: Array, save: bool):
         prefix, per = inp
         _, start, end, active, smooth, w, _ = per
         g0, dg0 = switches(start[0], x[0], x[1], p, active[0])
-        _, _, _, region = _region(g0, dg0, active[0], n)
+        region = _region(sides(g0, dg0), active[0], n)[-1]
         ends = _apply(tuple(jnp.moveaxis(prefix[:, region], -1, 0)), x)  # (2, G)
         starts = jnp.concatenate([x[:, None], ends[:, :-1]], 1)
         g0s, dg0s = switches(start, starts[0], starts[1], p, active)
-        hbs, frees, uniforms, regions = _region(g0s, dg0s, active, n)
+        _, hbs, frees, uniforms, regions = _region(sides(g0s, dg0s), active, n)
         g1s, dg1s = switches(end, ends[0], ends[1], p, active)
         quick = pre.whole & jnp.all(smooth & uniforms & (regions == region)
                         & _clear(g0s, dg0s, g1s, dg1s, w, p.r))
@@ -388,16 +384,16 @@ def _group_size(m: int) -> int:
     return max(d for d in range(1, min(_GROUP, m) + 1) if m % d == 0)
 
 
-def _region(g, dg, active, n: int):
-    """Back contact, free flight, whether the region has precomputed maps (all active pairs
-    in drive contact, or free flight) and its index there (0, 1) from the switching functions
-    at a state (batched over leading axes)."""
-    side = sides(g, dg)
+def _region(side, active, n: int):
+    """Drive-side contact per slot, back contact, free flight, whether the region has
+    precomputed maps (all active pairs in drive contact, or free flight) and its index there
+    (0, 1), from the :func:`~gearjax.dynamics.contact.sides` of a state (batched over leading
+    axes)."""
     h, hb = side[..., :n], side[..., n]
     n_on, n_act = jnp.sum(h * active, -1), jnp.sum(active, -1)
     drive = (n_on == n_act) & (hb == 0)
     free_ = (n_on == 0) & (hb == 0)
-    return hb, free_, drive | free_, jnp.where(drive, 0, 1)
+    return h, hb, free_, drive | free_, jnp.where(drive, 0, 1)
 
 
 def _clear(g0, dg0, g1, dg1, w, r):
@@ -414,8 +410,12 @@ def _prefix(composed, g: int):
     """Maps from the start of each group of ``g`` intervals to the end of each of its
     intervals, per region: ``(M / g, g, 2, 6)`` from the intervals' maps ``(M, 2, 6)``."""
     m = composed.shape[0]
-    rows = composed.reshape((m // g, g) + composed.shape[1:])
+    return _running(composed.reshape((m // g, g) + composed.shape[1:]))
 
+
+def _running(rows):
+    """Along axis 1 of ``rows`` (``(B, L, ..., 6)`` affine maps), the composition of the
+    first ``l + 1`` maps for every ``l``: from the start of each row to each map's end."""
     def step(acc, mp):
         acc = _compose(acc, mp)
         return acc, acc
@@ -433,11 +433,8 @@ def _plain(stats):
 
 def _compose(first, then):
     """The affine map ``then o first`` (six-component maps on the last axis)."""
-    a11, a12, a13, a21, a22, a23 = (then[..., i] for i in range(6))
-    b11, b12, b13, b21, b22, b23 = (first[..., i] for i in range(6))
-    return jnp.stack([a11 * b11 + a12 * b21, a11 * b12 + a12 * b22, a11 * b13 + a12 * b23 + a13,
-                      a21 * b11 + a22 * b21, a21 * b12 + a22 * b22, a21 * b13 + a22 * b23 + a23],
-                     -1)
+    return jnp.stack(_matmul_aff(tuple(jnp.moveaxis(then, -1, 0)),
+                                 tuple(jnp.moveaxis(first, -1, 0))), -1)
 
 
 def _blocks(coef: SwitchingCoefficients, maps, widths, n: int):
@@ -457,8 +454,7 @@ def _blocks(coef: SwitchingCoefficients, maps, widths, n: int):
     Returns the composed maps ``(M, 2, 6)``, the terms at the start and end of each interval,
     its active slots ``(M, n)``, whether it is smooth ``(M,)`` and its width ``(M,)``.
     """
-    composed = jax.lax.scan(lambda acc, mp: (_compose(acc, mp), None), maps[:, 0],
-                            jnp.moveaxis(maps[:, 1:], 1, 0))[0]
+    composed = _running(maps)[:, -1]
     active = (coef.gauss[..., 0, :n] > 0) | (coef.gauss[..., 1, :n] > 0)  # (M, q, n)
     same = jnp.all(active == active[:, :1], axis=(1, 2))
     scale = jnp.max(jnp.abs(coef.start), axis=(0, 1)) + jnp.finfo(coef.start.dtype).tiny
