@@ -31,6 +31,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import xarray as xr
+from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
 from .dynamics.contact import Contact, NonlinearModel, Params, sides, split_terms, switches
 from .dynamics.model import DTEModel, Operating
@@ -153,7 +154,23 @@ def _line(model: NonlinearModel, coef_grid, data_out, carry, inputs, settle_cycl
     return jax.lax.scan(point, carry, inputs)
 
 
-_line_jit = eqx.filter_jit(_line)
+def _lines(model: NonlinearModel, coef_grid, data_out, carry, inputs, settle_cycles: int,
+           mesh: Mesh):
+    """:func:`_line` for several lines at once, one per device of ``mesh`` (leading axis)."""
+    shared, static = eqx.partition((model, coef_grid, data_out), eqx.is_array)
+
+    def local(shared, carry, inputs):
+        model, coef_grid, data_out = eqx.combine(shared, static)
+        carry, inputs = jax.tree_util.tree_map(lambda a: a[0], (carry, inputs))
+        res = _line(model, coef_grid, data_out, carry, inputs, settle_cycles)
+        return jax.tree_util.tree_map(lambda a: a[None], res)
+
+    line = PartitionSpec("line")
+    return jax.shard_map(local, mesh=mesh, in_specs=(PartitionSpec(), line, line),
+                         out_specs=line, check_vma=False)(shared, carry, inputs)
+
+
+_lines_jit = eqx.filter_jit(_lines)
 
 
 def nonlinear_sweep(
@@ -170,6 +187,7 @@ def nonlinear_sweep(
     orders: int = 10,
     settle_cycles: int = 200,
     progress: bool = True,
+    devices: Sequence | None = None,
 ) -> xr.Dataset:
     """Run-up and/or coast-down sweep of the nonlinear mesh (see the module docstring).
 
@@ -179,6 +197,9 @@ def nonlinear_sweep(
         back_side_phase: ``phi_b`` (mesh cycles); default from the tooth geometry.
         direction: ``up``, ``down`` or ``both``.
         settle_cycles: cycles marched to settle a transient after a jump.
+        devices: devices to spread the lines over, one line (a direction, mu and damping
+            ratio) on each at a time (default all of ``jax.devices()``); each line is a
+            sequential scan over the speeds.
 
     Returns:
         Dataset with dims ``(direction, [torque_n_m], [damping_ratio], mu, speed_rpm, phase |
@@ -193,6 +214,7 @@ def nonlinear_sweep(
                              "be strictly increasing")
     omega = speeds * math.pi / 30
     m = samples_per_cycle
+    devices = list(devices or jax.devices())
     results: dict[str, np.ndarray] = {}
     n_lines = len(dirs) * torques.size * zetas.size * mus.size
     n_chunks = math.ceil(speeds.size / CHUNK)
@@ -218,46 +240,62 @@ def nonlinear_sweep(
             r = np.asarray(lin.frequency_ratio(omega))
             inv_xs = 1.0 / float(lin.static_deflection(t))
             b_hat = float(contact.backlash) * inv_xs
+            n = speeds.size
+            linear = {}
             for iz, z in enumerate(zetas):
                 for im, mu_v in enumerate(mus):
-                    n = speeds.size
                     xi, dxi, lam, ok = (np.asarray(a) for a in _linear_states(
                         lin, lcoef, jnp.asarray(omega), jnp.full(n, t), jnp.full(n, mu_v),
                         jnp.full(n, z)))
-                    lin_x0 = np.stack([xi[:, 0], dxi[:, 0]], -1)
-                    lin_samples = np.stack([xi, dxi], -1)
-                    lin_ok = ok & (xi.min(-1) > 0)
-                    for idir, d in enumerate(dirs):
-                        order = np.arange(n) if d == "up" else np.arange(n)[::-1]
-                        carry = (jnp.zeros(2), jnp.ones((), int), jnp.asarray(True),
-                                 jnp.asarray(False))
-                        parts = []
-                        for c in range(n_chunks):
-                            idx = order[c * CHUNK:(c + 1) * CHUNK]
-                            pad = CHUNK - idx.size
-                            idx_p = np.concatenate([idx, np.full(pad, idx[-1])]).astype(int)
-                            inputs = (jnp.asarray(r[idx_p]), jnp.full(CHUNK, inv_xs),
-                                      jnp.full(CHUNK, b_hat), jnp.full(CHUNK, mu_v),
-                                      jnp.full(CHUNK, z), jnp.asarray(omega[idx_p]),
-                                      jnp.full(CHUNK, t), jnp.asarray(lin_x0[idx_p]),
-                                      jnp.asarray(lin_ok[idx_p]), jnp.asarray(lam[idx_p]),
-                                      jnp.asarray(lin_samples[idx_p]))
-                            new_carry, out = _line_jit(nl, coef, data_out, carry, inputs,
-                                                       settle_cycles)
-                            out = {k: np.asarray(v)[:CHUNK - pad] for k, v in out.items()}
-                            if pad == 0:
-                                carry = new_carry
-                            parts.append(out)
-                            bar.update(1)
-                        line = {k: np.concatenate([p_[k] for p_ in parts]) for k in parts[0]}
-                        back = np.argsort(order)
-                        line = {k: v[back] for k, v in line.items()}
-                        line["linear_ptp"] = (xi.max(-1) - xi.min(-1)) / inv_xs
-                        line["linear_loss"] = xi.min(-1) <= 0
-                        line["xs"] = np.full(n, 1.0 / inv_xs)
-                        for k, v in line.items():
-                            key = (idir, it, iz, im)
-                            results.setdefault(k, {})[key] = v
+                    linear[iz, im] = (xi, np.stack([xi[:, 0], dxi[:, 0]], -1),
+                                      np.stack([xi, dxi], -1), ok & (xi.min(-1) > 0), lam)
+            keys = [(iz, im, idir) for idir in range(len(dirs)) for iz in range(zetas.size)
+                    for im in range(mus.size)]
+            # independent lines side by side, one per device (each a sequential scan); lines
+            # of one direction go together, so a chunk holds the same speeds on every device
+            width = min(len(devices), len(keys))
+            mesh = Mesh(np.array(devices[:width]), ("line",))
+            # every call sees its inputs laid out as its outputs are (the carry comes back
+            # sharded by line): one trace and one program for the whole sweep
+            by_line = NamedSharding(mesh, PartitionSpec("line"))
+            shared = jax.device_put((nl, coef, data_out), NamedSharding(mesh, PartitionSpec()))
+            for g in range(0, len(keys), width):
+                group = keys[g:g + width]
+                group += group[-1:] * (width - len(group))
+                orders_ = [np.arange(n) if dirs[idir] == "up" else np.arange(n)[::-1]
+                           for _, _, idir in group]
+                carry = jax.device_put((np.zeros((width, 2)), np.ones(width, int),
+                                        np.ones(width, bool), np.zeros(width, bool)), by_line)
+                parts = []
+                for c in range(n_chunks):
+                    cols = []
+                    for (iz, im, _), order in zip(group, orders_, strict=True):
+                        _, lin_x0, lin_samples, lin_ok, lam = linear[iz, im]
+                        idx = order[c * CHUNK:(c + 1) * CHUNK]
+                        pad = CHUNK - idx.size
+                        idx = np.concatenate([idx, np.full(pad, idx[-1])]).astype(int)
+                        cols.append((r[idx], np.full(CHUNK, inv_xs), np.full(CHUNK, b_hat),
+                                     np.full(CHUNK, mus[im]), np.full(CHUNK, zetas[iz]),
+                                     omega[idx], np.full(CHUNK, t), lin_x0[idx], lin_ok[idx],
+                                     lam[idx], lin_samples[idx]))
+                    inputs = jax.device_put(tuple(np.stack(a) for a in zip(*cols, strict=True)),
+                                            by_line)
+                    new_carry, out = _lines_jit(*shared, carry, inputs, settle_cycles, mesh)
+                    out = {k: np.asarray(v)[:, :CHUNK - pad] for k, v in out.items()}
+                    if pad == 0:
+                        carry = new_carry
+                    parts.append(out)
+                    bar.update(len(set(group)))
+                for j, (iz, im, idir) in enumerate(group[:len(set(group))]):
+                    xi = linear[iz, im][0]
+                    line = {k: np.concatenate([p_[k][j] for p_ in parts]) for k in parts[0]}
+                    back = np.argsort(orders_[j])
+                    line = {k: v[back] for k, v in line.items()}
+                    line["linear_ptp"] = (xi.max(-1) - xi.min(-1)) / inv_xs
+                    line["linear_loss"] = xi.min(-1) <= 0
+                    line["xs"] = np.full(n, 1.0 / inv_xs)
+                    for k, v in line.items():
+                        results.setdefault(k, {})[idir, it, iz, im] = v
     finally:  # a closed bar ends its line, so an interrupt message is last
         bar.close()
     shape = (len(dirs), torques.size, zetas.size, mus.size)

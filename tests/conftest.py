@@ -1,6 +1,13 @@
+import os
+
 import jax
 import numpy as np
 import pytest
+
+# the CLI makes one CPU device per core (gearjax.cli.use_cpu_cores); under pytest-xdist the
+# two workers have the cores already, so CLI subprocesses keep one device and share their
+# programs with the in-process tests (tests that want more devices say so)
+os.environ.setdefault("JAX_NUM_CPU_DEVICES", "1")
 
 jax.config.update("jax_enable_x64", True)
 

@@ -111,3 +111,45 @@ def test_long_march_from_rest_lands_on_the_shot_orbit(ideal):
     x0 = np.asarray(found.orbit.x0)
     scale = np.ptp(np.asarray(samples[:, 0]))
     assert np.max(np.abs(x - x0)) < 1e-6 * scale
+
+
+_TWO_DEVICES = """
+import sys, numpy as np, jax
+jax.config.update("jax_enable_x64", True)
+from gearjax.cli.cache import enable_compilation_cache
+enable_compilation_cache()
+assert len(jax.devices()) == 2, jax.devices()
+sys.path.insert(0, sys.argv[2])
+from nonlinear_common import KBAR, PAIR, TORQUE, M
+from gearjax.dynamics import DTEModel
+from gearjax.stiffness import EqualSharing
+from gearjax.sweep_nonlinear import nonlinear_sweep
+model = DTEModel(EqualSharing(PAIR, KBAR))
+speeds = [11000.0, 12000.0, 13000.0, 14000.0, 15000.0, 16000.0]
+kw = dict(torque=(TORQUE,), backlash=60e-6, samples_per_cycle=M, progress=False,
+          settle_cycles=150)
+both = nonlinear_sweep(model, speeds, mu=(0.1,), **kw)  # one line per device
+up = nonlinear_sweep(model, speeds, mu=(0.0, 0.05, 0.1), direction="up", **kw)  # 3 on 2
+np.savez(sys.argv[1], both=both["dte_m"].values, up=up["dte_m"].values.squeeze(),
+         up_mu=up["mu"].values, period=both["period"].values)
+"""
+
+
+def test_lines_side_by_side_on_two_devices_match_one(bistable, tmp_path):
+    """The lines of a sweep (direction, mu) run one per device: on two CPU devices, with the
+    pairs padded when the lines are odd in number, every orbit is the one-device orbit."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    env = dict(os.environ, JAX_PLATFORMS="cpu", JAX_NUM_CPU_DEVICES="2")
+    out = tmp_path / "two.npz"
+    subprocess.run([sys.executable, "-c", _TWO_DEVICES, str(out), str(Path(__file__).parent)],
+                   env=env, check=True, timeout=600)
+    two = np.load(out)
+    one = bistable["dte_m"].sel(mu=0.1).values
+    np.testing.assert_allclose(two["both"].squeeze(), one, rtol=0, atol=1e-12 * np.ptp(one))
+    assert list(two["up_mu"]) == [0.0, 0.05, 0.1]
+    np.testing.assert_allclose(two["up"][2], one[0], rtol=0, atol=1e-12 * np.ptp(one))
+    assert not np.allclose(two["up"][0], two["up"][2])  # the mu=0 line is a line of its own

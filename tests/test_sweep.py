@@ -118,8 +118,7 @@ _MULTI = textwrap.dedent("""
 def test_four_host_devices_match_one(tmp_path):
     results = {}
     for n in (1, 4):
-        env = dict(os.environ, JAX_PLATFORMS="cpu",
-                   XLA_FLAGS=f"--xla_force_host_platform_device_count={n}")
+        env = dict(os.environ, JAX_PLATFORMS="cpu", JAX_NUM_CPU_DEVICES=str(n))
         out = tmp_path / f"r{n}.npz"
         subprocess.run([sys.executable, "-c", _MULTI, str(out), str(n)], env=env, check=True,
                        timeout=600)

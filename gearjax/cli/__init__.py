@@ -56,8 +56,26 @@ def _message(err: GearInputError) -> str:
     return str(GearInputError(key, err.value, err.allowed))  # the option the user typed
 
 
+def use_cpu_cores() -> None:
+    """One XLA CPU device per core (at most 8), so that the independent lines of a nonlinear
+    sweep and the chunks of a linear one run side by side. Left alone where the user chose
+    (``JAX_NUM_CPU_DEVICES``, or ``--xla_force_host_platform_device_count`` in
+    ``XLA_FLAGS``) or JAX has started its backend already."""
+    if ("JAX_NUM_CPU_DEVICES" in os.environ
+            or "host_platform_device_count" in os.environ.get("XLA_FLAGS", "")):
+        return
+    import jax
+
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    try:
+        jax.config.update("jax_num_cpu_devices", max(1, min(cores or 1, 8)))
+    except RuntimeError:  # the backend is up already (the CLI called from Python)
+        pass
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run one command; returns the exit status (see the module docstring)."""
+    use_cpu_cores()
     try:
         parser = build_parser()
         args, extra = parser.parse_known_args(argv)
