@@ -8,7 +8,6 @@ died and shoots the period it finds (:mod:`~gearjax.dynamics.shooting`).
 from __future__ import annotations
 
 import equinox as eqx
-import jax
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array
@@ -53,6 +52,7 @@ class NonlinearResponse(eqx.Module):
 
 _shoot = eqx.filter_jit(shoot)
 _find = eqx.filter_jit(find_orbit)
+_cycle = eqx.filter_jit(cycle)  # (one program for every operating point: the data are inputs)
 
 
 def nonlinear_response(model: DTEModel, contact: Contact, op: Operating,
@@ -71,10 +71,6 @@ def nonlinear_response(model: DTEModel, contact: Contact, op: Operating,
     check_operating(op)
     nl = NonlinearModel(model, contact)
     m = samples_per_cycle
-    q = substeps_for(nl, [op.speed], [op.zeta], m)
-    # (a friction law is evaluated once, at this operating point)
-    coef = compiled_coefficients(nl, make_switching_grid(nl, m, q), speed=jnp.asarray(op.speed),
-                                 torque=jnp.asarray(op.torque))
     xs = float(model.static_deflection(op.torque))
     tc = float(model.pair.mesh_period(op.speed))
     p = params(nl, op)
@@ -84,11 +80,16 @@ def nonlinear_response(model: DTEModel, contact: Contact, op: Operating,
         x_start = jnp.array([float(linear.dte[0]) / xs, float(linear.dte_rate[0]) * tc / xs])
     else:
         x_start = jnp.array([float(start[0]) / xs, float(start[1]) * tc / xs])
-    if linear is not None and float(np.min(np.asarray(linear.dte))) > 0:
+    linear_exact = linear is not None and float(np.min(np.asarray(linear.dte))) > 0
+    if linear_exact:  # no flank unloads: the linear state is the orbit (as in the sweeps)
         x0, period, lam, stable, method = x_start, 1, linear.multipliers, bool(linear.stable), \
             "linear"
         pts = np.full(16, float(x_start[0]))
     else:
+        q = substeps_for(nl, [op.speed], [op.zeta], m)
+        # (a friction law is evaluated once, at this operating point)
+        coef = compiled_coefficients(nl, make_switching_grid(nl, m, q),
+                                     speed=jnp.asarray(op.speed), torque=jnp.asarray(op.torque))
         o = _shoot(nl, coef, p, x_start, 1)
         if bool(o.converged) and bool(o.stable):
             x0, period, lam, stable, method = o.x0, 1, o.multipliers, True, "shooting"
@@ -107,17 +108,23 @@ def nonlinear_response(model: DTEModel, contact: Contact, op: Operating,
         raise SolverError(f"the orbit search overflowed (non-finite state or multipliers) at "
                           f"{float(op.speed) * 30 / np.pi:.6g} rpm: not converged; no verdict "
                           "on stability")
-    _, samples, stats = jax.jit(lambda x: cycle(nl, coef, p, x))(jnp.asarray(x0))
     phase = np.arange(m) / m
-    dte = np.asarray(samples[:, 0]) * xs
-    rate = np.asarray(samples[:, 1]) * xs / tc
+    if linear_exact:
+        dte, rate = np.asarray(linear.dte), np.asarray(linear.dte_rate)
+        free_flight, back_flank, unresolved = 0.0, 0.0, 0
+    else:
+        _, samples, stats = _cycle(nl, coef, p, jnp.asarray(x0))
+        dte = np.asarray(samples[:, 0]) * xs
+        rate = np.asarray(samples[:, 1]) * xs / tc
+        free_flight, back_flank, unresolved = (float(stats.free_flight),
+                                               float(stats.back_contact), int(stats.unresolved))
     drive, back = mesh_force(nl, op, phase, dte, rate)
     total = np.asarray(drive.sum(-1) + back.sum(-1))
     w = float(model.pair.transmitted_load(op.torque))
     return NonlinearResponse(
         phase=jnp.asarray(phase), time=jnp.asarray(phase * tc), dte=jnp.asarray(dte),
         dte_rate=jnp.asarray(rate), period=period, multipliers=jnp.asarray(lam), stable=stable,
-        free_flight_fraction=float(stats.free_flight),
-        back_contact=bool(float(stats.back_contact) > 0 or np.any(np.asarray(back) < 0)),
+        free_flight_fraction=free_flight,
+        back_contact=bool(back_flank > 0 or np.any(np.asarray(back) < 0)),
         dynamic_factor=float(np.max(np.abs(total)) / w), poincare=jnp.asarray(pts) * xs,
-        method=method, unresolved=int(stats.unresolved))
+        method=method, unresolved=unresolved)
