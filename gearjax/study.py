@@ -63,15 +63,26 @@ def model_for(pair_file: PairFile, s: StudySettings):
 def run_study(pair_file: PairFile, s: StudySettings, out: str | Path, progress: bool = True,
               log=print) -> dict:
     """Run the sweep (and the torque study), write ``sweep.nc`` and figures to ``out``."""
+    from concurrent.futures import ThreadPoolExecutor
+
     with OutputFolder(out) as folder:
         results = _compute(pair_file, s, progress, log)
-        folder.add("sweep.nc", netcdf_bytes(results["sweep"]))
-        if "torque_study" in results:
-            folder.add("torque_study.nc", netcdf_bytes(results["torque_study"]))
         build = results.pop("build")
         model = build(s.torque[0]) if callable(build) and not isinstance(build, DTEModel) \
             else build
-        write_figures(results, model, folder)
+        # the torque study (compiled code, which releases the GIL) runs in a thread while
+        # this one draws the sweep's figures; its own figures follow
+        pool = ThreadPoolExecutor(1)
+        try:
+            study = _torque_study(pool, build, s, log)
+            folder.add("sweep.nc", netcdf_bytes(results["sweep"]))
+            sweep_figures(results["sweep"], model, folder, study is not None)
+            if study is not None:
+                results["torque_study"] = study.result()
+                folder.add("torque_study.nc", netcdf_bytes(results["torque_study"]))
+                study_figures(results["torque_study"], results["sweep"], folder)
+        finally:
+            pool.shutdown(wait=False, cancel_futures=True)
         results["files"] = folder.publish()
     ds = results["sweep"]
     unstable = int((ds["stable"] == 0).sum())
@@ -117,22 +128,47 @@ def _compute(pair_file: PairFile, s: StudySettings, progress, log) -> dict:
             ds = sweep(build, s.speed_rpm, s.mu, s.damping_ratio, s.torque,
                        samples_per_cycle=s.samples_per_cycle, progress=progress,
                        bearings=cases[0][1])
-    results = {"sweep": ds, "build": build}
-    if s.torque_study and s.torque_study_rpm is not None:
-        first = s.bearings[0][1] if isinstance(s.bearings, list | tuple) else s.bearings
-        log(f"torque study: {len(s.torque_study)} torques at {s.torque_study_rpm:g} rpm")
-        results["torque_study"] = sweep(build, [s.torque_study_rpm], s.mu, s.damping_ratio[:1],
-                                        s.torque_study, samples_per_cycle=s.samples_per_cycle,
-                                        progress=False, bearings=first)
-    return results
+    return {"sweep": ds, "build": build}
+
+
+def _torque_study(pool, build, s: StudySettings, log):
+    """The linear torque study at one speed (the paper's Fig. 14), started in ``pool``; None
+    when there is none."""
+    if not (s.torque_study and s.torque_study_rpm is not None):
+        return None
+    first = s.bearings[0][1] if isinstance(s.bearings, list | tuple) else s.bearings
+    log(f"torque study: {len(s.torque_study)} torques at {s.torque_study_rpm:g} rpm")
+    return pool.submit(sweep, build, [s.torque_study_rpm], s.mu, s.damping_ratio[:1],
+                       s.torque_study, samples_per_cycle=s.samples_per_cycle, progress=False,
+                       bearings=first)
 
 
 def write_figures(results: dict, model: DTEModel, folder: OutputFolder) -> list[Path]:
     """Stage every figure of a study in ``folder`` (written when it is published)."""
+    study = results.get("torque_study")
+    files = sweep_figures(results["sweep"], model, folder, study is not None)
+    if study is not None:
+        files += study_figures(study, results["sweep"], folder)
+    return files
+
+
+def study_figures(study, ds, folder: OutputFolder) -> list[Path]:
+    """The torque study's figures: DTE and (with friction) efficiency against torque."""
+    from . import plotting
+
+    files = [folder.add_figure("ptp_vs_torque.png", plotting.ptp_vs_torque(study).figure)]
+    if float(np.max(ds.mu)) > 0 and "efficiency" in study:
+        files.append(folder.add_figure("efficiency_vs_torque.png",
+                                       plotting.efficiency_curves(study, "torque_n_m").figure))
+    return files
+
+
+def sweep_figures(ds, model: DTEModel, folder: OutputFolder, torque_study: bool = False
+                  ) -> list[Path]:
+    """The sweep's figures; ``torque_study``: a torque study draws the torque figures."""
     from . import plotting
     from .stiffness import evaluate
 
-    ds = results["sweep"]
     files = []
     if "direction" in ds.dims:
         files += _nonlinear_figures(ds, folder)
@@ -151,17 +187,12 @@ def write_figures(results: dict, model: DTEModel, folder: OutputFolder) -> list[
 
     # every torque on the line plots; the maps show the first torque (their titles say which)
     save_fig(plotting.ptp_vs_speed(ds), "ptp_vs_speed.png")
-    if "torque_study" in results:
-        save_fig(plotting.ptp_vs_torque(results["torque_study"]), "ptp_vs_torque.png")
-    elif "torque_n_m" in ds.dims:
+    if not torque_study and "torque_n_m" in ds.dims:
         save_fig(plotting.ptp_vs_torque(ds, float(np.median(ds.speed_rpm))), "ptp_vs_torque.png")
-    study = results.get("torque_study")
     friction = float(np.max(ds.mu)) > 0
-    if friction and study is not None and "efficiency" in study:
-        save_fig(plotting.efficiency_curves(study, "torque_n_m"), "efficiency_vs_torque.png")
     if friction and "efficiency" in ds:
         save_fig(plotting.efficiency_curves(ds), "efficiency_vs_speed.png")
-        if study is None and "torque_n_m" in ds.dims:
+        if not torque_study and "torque_n_m" in ds.dims:
             save_fig(plotting.efficiency_curves(
                 ds.sel(speed_rpm=float(np.median(ds.speed_rpm)), method="nearest")
                 .expand_dims("speed_rpm"), "torque_n_m"), "efficiency_vs_torque.png")
