@@ -37,7 +37,16 @@ from .dynamics.contact import Contact, NonlinearModel, Params, sides, split_term
 from .dynamics.model import DTEModel, Operating
 from .dynamics.periodic import coefficients_jit, make_grid, steady_state
 from .dynamics.post import order_amplitudes
-from .dynamics.shooting import MAX_PERIOD, find_orbit, minimal_period, poincare, shoot
+from .dynamics.shooting import (
+    MAX_PERIOD,
+    POINCARE,
+    Orbit,
+    minimal_period,
+    poincare,
+    polished,
+    settle,
+    shoot,
+)
 from .dynamics.switching import (
     CycleStats,
     compiled_coefficients,
@@ -95,21 +104,42 @@ def _line(model: NonlinearModel, coef_grid, data_out, carry, inputs, settle_cycl
 
         def nonlinear(_):
             coef = prepare(model, coef_grid, p)  # a friction law and the maps at this speed
-            o = shoot(model, coef, p, start, jnp.maximum(period_prev, 1), differentiable=False)
-            # a Newton step that lands far from the previous orbit has left its branch (big
-            # speed steps): march from the previous state instead, as a rig would
-            near = jnp.max(jnp.abs(o.x0 - start)) <= _JUMP * (1 + jnp.max(jnp.abs(start)))
+
+            # Newton from the previous orbit; if it fails, or lands far from the previous orbit
+            # (it left its branch: big speed steps), march from the previous state, as a rig
+            # would, and shoot from there (find_orbit). Both shots are one Newton loop run
+            # once or twice, so the program holds one copy of it.
+            def accepted(o):
+                near = jnp.max(jnp.abs(o.x0 - start)) <= _JUMP * (1 + jnp.max(jnp.abs(start)))
+                return o.converged & o.stable & (near | ~have_prev)
+
+            def attempt(c):
+                k, _, samples, n, x = c
+                samples, n, x = jax.lax.cond(
+                    k == 1, lambda _: settle(model, coef, p, start, settle_cycles),
+                    lambda _: (samples, n, x), None)
+                o = shoot(model, coef, p, x, jnp.maximum(n, 1), differentiable=False)
+                return k + 1, o, samples, n, x
+
+            def again(c):
+                return (c[0] == 0) | ((c[0] == 1) & ~accepted(c[1]))
+
+            none = jnp.asarray(False)
+            blank = Orbit(x0=start, period=period_prev, multipliers=jnp.zeros(2, complex),
+                          stable=none, converged=none)
+            k, o, samples, n, x = jax.lax.while_loop(
+                again, attempt, (jnp.asarray(0), blank, jnp.zeros((POINCARE, 2), start.dtype),
+                                 period_prev, start))
 
             def accept(_):
                 return o.x0, o.period, o.multipliers, o.stable, jnp.asarray(1)
 
             def march(_):
-                f = find_orbit(model, coef, p, start, settle_cycles, differentiable=False)
+                f = polished(model, coef, p, samples, n, x, o)
                 return (f.orbit.x0, f.orbit.period, f.orbit.multipliers, f.orbit.stable,
                         jnp.asarray(2))
 
-            x0, period, lam, stable, how = jax.lax.cond(
-                o.converged & o.stable & (near | ~have_prev), accept, march, None)
+            x0, period, lam, stable, how = jax.lax.cond(k == 2, march, accept, None)
             pts = jax.lax.cond((period == 1) | (period < 0),
                                lambda _: jnp.broadcast_to(x0, (MAX_PERIOD, 2)),
                                lambda _: poincare(model, coef, p, x0, MAX_PERIOD), None)

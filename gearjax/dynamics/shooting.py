@@ -177,6 +177,17 @@ def find_orbit(model, coef, p, x_start, settle_cycles: int = 200, *,
     (``differentiable`` as in :func:`shoot`).
     """
     coef = prepare(model, coef, p)  # the law and the substep maps, once
+    samples, period, start = settle(model, coef, p, x_start, settle_cycles)
+    orbit = shoot(model, coef, p, start, jnp.maximum(period, 1),
+                  differentiable=differentiable)
+    return polished(model, coef, p, samples, period, start, orbit)
+
+
+def settle(model, coef, p, x_start, settle_cycles: int = 200):
+    """The march of :func:`find_orbit`: ``(samples, period, start)``, the Poincare samples of
+    the settled response, the period they repeat with (0: none, -1: unbounded) and the
+    state to shoot from."""
+    coef = prepare(model, coef, p)
     blocks = max(1, -(-settle_cycles // POINCARE))
 
     def settled(samples):
@@ -195,10 +206,11 @@ def find_orbit(model, coef, p, x_start, settle_cycles: int = 200, *,
     _, samples = jax.lax.while_loop(cond, body, (jnp.asarray(0), init))
     period = detect_period(samples)
     diverged = ~jnp.all(jnp.isfinite(samples)) | (jnp.max(jnp.abs(samples[:, 0])) > UNBOUNDED)
-    period = jnp.where(diverged, -1, period)
-    start = samples[-1]
-    orbit = shoot(model, coef, p, start, jnp.maximum(period, 1),
-                  differentiable=differentiable)
+    return samples, jnp.where(diverged, -1, period), samples[-1]
+
+
+def polished(model, coef, p, samples, period, start, orbit: Orbit) -> Found:
+    """:func:`find_orbit`'s verdict on the ``orbit`` shot from :func:`settle`'s ``start``."""
     # still settling (a multiplier near 1, close to a fold): Newton finds the orbit anyway
     period = jnp.where((period == 0) & orbit.converged & orbit.stable, 1, period)
     points = jax.lax.cond(period > 1, lambda _: poincare(model, coef, p, orbit.x0, MAX_PERIOD),
