@@ -135,7 +135,8 @@ def _line(model: NonlinearModel, coef_grid, data_out, carry, inputs, settle_cycl
                 return o.x0, o.period, o.multipliers, o.stable, jnp.asarray(1)
 
             def march(_):
-                f = polished(model, coef, p, samples, n, x, o)
+                # (the period is reduced below, from the Poincare points taken there)
+                f = polished(model, coef, p, samples, n, x, o, minimal=False)
                 return (f.orbit.x0, f.orbit.period, f.orbit.multipliers, f.orbit.stable,
                         jnp.asarray(2))
 

@@ -98,6 +98,19 @@ def test_period_doubled_orbit_at_the_parametric_resonance(ideal):
     ptp = np.ptp(ref[:, 0])
     assert abs(end[0] - x0[0] * xs) < 1e-6 * ptp  # closes after two cycles
     assert abs(ref[M, 0] - x0[0] * xs) > 0.1 * ptp  # but not after one
+
+    # a coast-down into the resonance: linear at 35500 rpm, marched onto the period-2 orbit at
+    # 35000 rpm, and shot from there (period 2) at this speed, where it is the orbit above
+    from gearjax.sweep_nonlinear import nonlinear_sweep
+
+    ds = nonlinear_sweep(ideal, [speed, 35000.0, 35500.0], mu=(mu,), damping_ratio=(zeta,),
+                         torque=(TORQUE,), backlash=backlash, samples_per_cycle=M,
+                         progress=False, settle_cycles=300, direction="down").squeeze()
+    assert list(ds["period"].values) == [2, 2, 1]
+    assert list(ds["solution_method"].values) == [1, 2, 0]
+    assert ds["stable"].all()
+    pc = np.asarray(ds["poincare_dte_m"])[0, :2]
+    assert min(abs(pc[0] - x0[0] * xs), abs(pc[1] - x0[0] * xs)) < 1e-6 * ptp
     one = _CYCLE(nl, coef, p, orbit.x0)
     assert abs(float(one[0][0]) * xs - ref[M, 0]) < 1e-6 * ptp
 

@@ -209,13 +209,18 @@ def settle(model, coef, p, x_start, settle_cycles: int = 200):
     return samples, jnp.where(diverged, -1, period), samples[-1]
 
 
-def polished(model, coef, p, samples, period, start, orbit: Orbit) -> Found:
-    """:func:`find_orbit`'s verdict on the ``orbit`` shot from :func:`settle`'s ``start``."""
+def polished(model, coef, p, samples, period, start, orbit: Orbit, minimal: bool = True
+             ) -> Found:
+    """:func:`find_orbit`'s verdict on the ``orbit`` shot from :func:`settle`'s ``start``;
+    ``minimal=False`` leaves a period above 1 unreduced (:func:`minimal_period`), for a
+    caller that reduces it from Poincare points of its own."""
     # still settling (a multiplier near 1, close to a fold): Newton finds the orbit anyway
     period = jnp.where((period == 0) & orbit.converged & orbit.stable, 1, period)
-    points = jax.lax.cond(period > 1, lambda _: poincare(model, coef, p, orbit.x0, MAX_PERIOD),
-                          lambda _: jnp.broadcast_to(orbit.x0, (MAX_PERIOD, 2)), None)
-    period = jnp.where(period > 1, minimal_period(points, orbit.x0, period), period)
+    if minimal:
+        points = jax.lax.cond(
+            period > 1, lambda _: poincare(model, coef, p, orbit.x0, MAX_PERIOD),
+            lambda _: jnp.broadcast_to(orbit.x0, (MAX_PERIOD, 2)), None)
+        period = jnp.where(period > 1, minimal_period(points, orbit.x0, period), period)
     none = period <= 0
     orbit = Orbit(x0=jnp.where(none, start, orbit.x0), period=period,
                   multipliers=orbit.multipliers, stable=orbit.stable & ~none,
