@@ -8,7 +8,11 @@ with events for every contact switch and a segment per known jump, marching ``CY
 cycles from the previous speed's state (a rig-like run-up), timed at a few speeds in the
 contact-loss range and extrapolated to the grid; its last cycle is compared with our orbit.
 
-    python experiments/benchmarks/bench_nonlinear.py [--quick]
+    python experiments/benchmarks/bench_nonlinear.py [--quick] [--devices N]
+
+The run-up and the coast-down are independent lines of the sweep: as in the CLI, they run
+side by side, one per CPU device, with one device per core by default (``--devices 1``: one
+after the other). The SciPy loop runs on one core.
 """
 
 from __future__ import annotations
@@ -18,6 +22,7 @@ import sys
 import time
 from pathlib import Path
 
+import jax
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parents[2] / "tests"))
@@ -71,6 +76,7 @@ def main(quick: bool = False) -> dict:
         errors.append(abs(np.ptp(last) - ptp) / ptp)
     scipy_s = float(np.mean(per_speed)) * n_points
     result = {
+        "devices": len(jax.devices()),
         "points": n_points,
         "nonlinear_points": nonlinear_points,
         "gearjax_cold_s": cold,
@@ -89,4 +95,12 @@ def main(quick: bool = False) -> dict:
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="100 rpm steps")
-    main(parser.parse_args().quick)
+    parser.add_argument("--devices", type=int, help="CPU devices (default: one per core)")
+    args = parser.parse_args()
+    if args.devices:
+        jax.config.update("jax_num_cpu_devices", args.devices)
+    else:
+        from gearjax.cli import use_cpu_cores
+
+        use_cpu_cores()
+    main(args.quick)
