@@ -85,7 +85,7 @@ def _forces(model: NonlinearModel, data_out, samples, p: Params):
     return drive + back, h, hb
 
 
-def _line(model: NonlinearModel, coef_grid, data_out, carry, inputs, settle_cycles: int):
+def _line(model: NonlinearModel, coef_grid, data_out, carry, inputs, settle_cycles):
     """Scan over one chunk of speeds of one line; see the module docstring."""
 
     def point(carry, inp):
@@ -185,13 +185,14 @@ def _line(model: NonlinearModel, coef_grid, data_out, carry, inputs, settle_cycl
     return jax.lax.scan(point, carry, inputs)
 
 
-def _lines(model: NonlinearModel, coef_grid, data_out, carry, inputs, settle_cycles: int,
+def _lines(model: NonlinearModel, coef_grid, data_out, carry, inputs, settle_cycles,
            mesh: Mesh):
-    """:func:`_line` for several lines at once, one per device of ``mesh`` (leading axis)."""
-    shared, static = eqx.partition((model, coef_grid, data_out), eqx.is_array)
+    """:func:`_line` for several lines at once, one per device of ``mesh`` (leading axis);
+    ``settle_cycles`` may be an array (then one program serves every budget)."""
+    shared, static = eqx.partition((model, coef_grid, data_out, settle_cycles), eqx.is_array)
 
     def local(shared, carry, inputs):
-        model, coef_grid, data_out = eqx.combine(shared, static)
+        model, coef_grid, data_out, settle_cycles = eqx.combine(shared, static)
         carry, inputs = jax.tree_util.tree_map(lambda a: a[0], (carry, inputs))
         res = _line(model, coef_grid, data_out, carry, inputs, settle_cycles)
         return jax.tree_util.tree_map(lambda a: a[None], res)
@@ -289,7 +290,9 @@ def nonlinear_sweep(
             # every call sees its inputs laid out as its outputs are (the carry comes back
             # sharded by line): one trace and one program for the whole sweep
             by_line = NamedSharding(mesh, PartitionSpec("line"))
-            shared = jax.device_put((nl, coef, data_out), NamedSharding(mesh, PartitionSpec()))
+            shared, budget = jax.device_put(
+                ((nl, coef, data_out), np.asarray(settle_cycles, np.int64)),
+                NamedSharding(mesh, PartitionSpec()))
             for g in range(0, len(keys), width):
                 group = keys[g:g + width]
                 group += group[-1:] * (width - len(group))
@@ -311,7 +314,7 @@ def nonlinear_sweep(
                                      lam[idx], lin_samples[idx]))
                     inputs = jax.device_put(tuple(np.stack(a) for a in zip(*cols, strict=True)),
                                             by_line)
-                    new_carry, out = _lines_jit(*shared, carry, inputs, settle_cycles, mesh)
+                    new_carry, out = _lines_jit(*shared, carry, inputs, budget, mesh)
                     out = {k: np.asarray(v)[:, :CHUNK - pad] for k, v in out.items()}
                     if pad == 0:
                         carry = new_carry

@@ -188,7 +188,7 @@ def settle(model, coef, p, x_start, settle_cycles: int = 200):
     the settled response, the period they repeat with (0: none, -1: unbounded) and the
     state to shoot from."""
     coef = prepare(model, coef, p)
-    blocks = max(1, -(-settle_cycles // POINCARE))
+    blocks = jnp.maximum(1, -(-jnp.asarray(settle_cycles) // POINCARE))  # (may be traced)
 
     def settled(samples):
         return (detect_period(samples) > 0) | ~jnp.all(jnp.isfinite(samples)) | (
