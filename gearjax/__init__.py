@@ -8,6 +8,7 @@ import jax as _jax
 
 _jax.config.update("jax_enable_x64", True)
 
+from .cache_dirs import enable_compilation_cache as enable_compilation_cache  # noqa: E402
 from .design import make_pair as make_pair  # noqa: E402
 from .errors import GearInputError as GearInputError  # noqa: E402
 from .errors import GeometryError as GeometryError  # noqa: E402

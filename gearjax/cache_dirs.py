@@ -16,3 +16,20 @@ def cache_dir(kind: str) -> str:
     from platformdirs import user_cache_dir
 
     return os.path.join(user_cache_dir("gearjax"), kind)
+
+
+def enable_compilation_cache() -> None:
+    """Keep compiled XLA programs between runs (JAX's persistent compilation cache, in
+    ``cache_dir("xla")``), so a second run compiles nothing it compiled before. The CLI does
+    this on every command (``--no-cache`` turns it off); call it at the top of a notebook or
+    script for the same (``gearjax.enable_compilation_cache()``)."""
+    import jax
+
+    folder = cache_dir("xla")
+    try:
+        os.makedirs(folder, exist_ok=True)
+    except OSError:  # a read-only home: run without the cache
+        return
+    jax.config.update("jax_compilation_cache_dir", folder)
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
+    jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)

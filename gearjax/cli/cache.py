@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import os
+from ..cache_dirs import enable_compilation_cache as enable_compilation_cache
 
 
 def add_parser(sub) -> None:
@@ -17,20 +17,6 @@ def cache_folder() -> str:
     from ..cache_dirs import cache_dir
 
     return cache_dir("xla")
-
-
-def enable_compilation_cache() -> None:
-    """Keep compiled XLA programs between runs, so a second run compiles nothing it did before."""
-    import jax
-
-    folder = cache_folder()
-    try:
-        os.makedirs(folder, exist_ok=True)
-    except OSError:  # a read-only home: run without the cache
-        return
-    jax.config.update("jax_compilation_cache_dir", folder)
-    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
-    jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
 
 
 def run(args) -> None:
