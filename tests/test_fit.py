@@ -263,7 +263,8 @@ def test_per_trace_friction_from_an_independent_model():
     traces = []
     for k, (sp, mu) in enumerate(zip((3000.0, 6000.0, 9000.0), truth_mu, strict=True)):
         speed = float(rpm(sp))
-        d = two_dof_reference(pair, curve, speed, torque, mu, zeta, cycles=50, samples=96)
+        # (25 cycles: at 9000 rpm 45 natural periods, the start transient down to 1e-6)
+        d = two_dof_reference(pair, curve, speed, torque, mu, zeta, cycles=25, samples=96)
         tc = float(pair.mesh_period(speed))
         shift = int(rng.integers(96))
         d = np.roll(np.tile(d, 3), shift) + 3e-6 * (k - 1)
