@@ -294,20 +294,20 @@ def nonlinear_sweep(
                 ((nl, coef, data_out), np.asarray(settle_cycles, np.int64)),
                 NamedSharding(mesh, PartitionSpec()))
             for g in range(0, len(keys), width):
-                group = keys[g:g + width]
-                group += group[-1:] * (width - len(group))
+                real = keys[g:g + width]
+                group = real + real[-1:] * (width - len(real))  # padded with the last line
                 orders_ = [np.arange(n) if dirs[idir] == "up" else np.arange(n)[::-1]
                            for _, _, idir in group]
                 carry = jax.device_put((np.zeros((width, 2)), np.ones(width, int),
                                         np.ones(width, bool), np.zeros(width, bool)), by_line)
                 parts = []
                 for c in range(n_chunks):
+                    size = min(CHUNK, n - c * CHUNK)  # the last chunk is padded
                     cols = []
                     for (iz, im, _), order in zip(group, orders_, strict=True):
                         _, lin_x0, lin_samples, lin_ok, lam = linear[iz, im]
-                        idx = order[c * CHUNK:(c + 1) * CHUNK]
-                        pad = CHUNK - idx.size
-                        idx = np.concatenate([idx, np.full(pad, idx[-1])]).astype(int)
+                        idx = order[c * CHUNK:c * CHUNK + size]
+                        idx = np.concatenate([idx, np.full(CHUNK - size, idx[-1])]).astype(int)
                         cols.append((r[idx], np.full(CHUNK, inv_xs), np.full(CHUNK, b_hat),
                                      np.full(CHUNK, mus[im]), np.full(CHUNK, zetas[iz]),
                                      omega[idx], np.full(CHUNK, t), lin_x0[idx], lin_ok[idx],
@@ -315,12 +315,12 @@ def nonlinear_sweep(
                     inputs = jax.device_put(tuple(np.stack(a) for a in zip(*cols, strict=True)),
                                             by_line)
                     new_carry, out = _lines_jit(*shared, carry, inputs, budget, mesh)
-                    out = {k: np.asarray(v)[:, :CHUNK - pad] for k, v in out.items()}
-                    if pad == 0:
+                    out = {k: np.asarray(v)[:, :size] for k, v in out.items()}
+                    if size == CHUNK:
                         carry = new_carry
                     parts.append(out)
-                    bar.update(len(set(group)))
-                for j, (iz, im, idir) in enumerate(group[:len(set(group))]):
+                    bar.update(len(real))
+                for j, (iz, im, idir) in enumerate(real):
                     xi = linear[iz, im][0]
                     line = {k: np.concatenate([p_[k][j] for p_ in parts]) for k in parts[0]}
                     back = np.argsort(orders_[j])
