@@ -6,10 +6,10 @@ import os
 
 
 def cache_dir(kind: str) -> str:
-    """The folder for one kind of cache: ``xla`` (compiled programs) or ``units`` (pint's
-    parsed definitions). With ``GEARJAX_CACHE_DIR`` set, the compiled programs lie in that
-    folder itself and the others in a subfolder of it; otherwise all lie in the user cache
-    folder's ``gearjax/<kind>``."""
+    """The folder for one kind of cache: ``xla`` (compiled programs), ``programs`` (traced
+    programs, :mod:`gearjax.stored`) or ``units`` (pint's parsed definitions). With
+    ``GEARJAX_CACHE_DIR`` set, the compiled programs lie in that folder itself and the others
+    in a subfolder of it; otherwise all lie in the user cache folder's ``gearjax/<kind>``."""
     root = os.environ.get("GEARJAX_CACHE_DIR")
     if root:
         return root if kind == "xla" else os.path.join(root, kind)
@@ -22,8 +22,11 @@ def enable_compilation_cache() -> None:
     """Keep compiled XLA programs between runs (JAX's persistent compilation cache, in
     ``cache_dir("xla")``), so a second run compiles nothing it compiled before. The CLI does
     this on every command (``--no-cache`` turns it off); call it at the top of a notebook or
-    script for the same (``gearjax.enable_compilation_cache()``)."""
+    script for the same (``gearjax.enable_compilation_cache()``). The traced programs are
+    kept too (:mod:`gearjax.stored`), so a second run does not trace them again either."""
     import jax
+
+    from . import stored
 
     folder = cache_dir("xla")
     try:
@@ -33,3 +36,4 @@ def enable_compilation_cache() -> None:
     jax.config.update("jax_compilation_cache_dir", folder)
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
     jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
+    stored.enable(cache_dir("programs"))

@@ -66,6 +66,7 @@ from .fitting import (  # noqa: F401  (re-exported: the fit's public names and t
     _statistics,
 )
 from .stiffness import Scaled
+from .stored import stored_jit
 
 MIN_DTE_PTP = 1e-12
 """Smallest peak-to-peak DTE of a trace (m): a picometre is below any encoder's resolution."""
@@ -237,7 +238,7 @@ class _Problem(eqx.Module):
                                                      strict=True)])
 
 
-@eqx.filter_jit
+@stored_jit
 def _cycles(problem, p):
     return problem.cycles(p)
 

@@ -17,7 +17,6 @@ import math
 from collections.abc import Callable, Sequence
 from typing import NamedTuple
 
-import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -33,9 +32,10 @@ from .errors import GearInputError
 from .geometry import geometry_summary
 from .stiffness.energy import tooth_model_warnings
 from .stiffness.factory import class_name, model_name, unwrap
+from .stored import stored_jit
 
 
-@eqx.filter_jit
+@stored_jit
 def _batch(model: DTEModel, coef, loss, speed, torque, mu, zeta, orders: int):
     def one(s, t, m, z):
         op = Operating(s, t, m, z)
@@ -56,7 +56,7 @@ def _batch(model: DTEModel, coef, loss, speed, torque, mu, zeta, orders: int):
     }
 
 
-_loss_jit = eqx.filter_jit(loss_coefficients)
+_loss_jit = stored_jit(loss_coefficients)
 
 
 def grid_values(speed_rpm, mu, damping_ratio, torque):

@@ -1,4 +1,5 @@
-"""``gearjax cache``: the persistent XLA compilation cache (where it is; clear it)."""
+"""``gearjax cache``: the persistent caches (compiled XLA programs, traced programs): where
+they are; clear them."""
 
 from __future__ import annotations
 
@@ -23,11 +24,18 @@ def run(args) -> None:
     import shutil
     from pathlib import Path
 
-    folder = Path(cache_folder())
-    files = [f for f in folder.rglob("*") if f.is_file()] if folder.exists() else []
+    from ..cache_dirs import cache_dir
+
+    # with GEARJAX_CACHE_DIR the traced programs lie inside the compiled ones' folder
+    folders = [Path(cache_folder())]
+    if not Path(cache_dir("programs")).is_relative_to(folders[0]):
+        folders.append(Path(cache_dir("programs")))
+    files = [f for d in folders if d.exists() for f in d.rglob("*") if f.is_file()]
     size = sum(f.stat().st_size for f in files)
+    shown = " and ".join(str(d) for d in folders)
     if args.action == "clear":
-        shutil.rmtree(folder, ignore_errors=True)
-        print(f"removed {len(files)} cached programs ({size / 1e6:.1f} MB) from {folder}")
+        for folder in folders:
+            shutil.rmtree(folder, ignore_errors=True)
+        print(f"removed {len(files)} cached programs ({size / 1e6:.1f} MB) from {shown}")
     else:
-        print(f"{folder}: {len(files)} cached programs, {size / 1e6:.1f} MB")
+        print(f"{shown}: {len(files)} cached programs, {size / 1e6:.1f} MB")

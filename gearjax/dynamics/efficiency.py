@@ -30,6 +30,7 @@ import equinox as eqx
 import jax.numpy as jnp
 from jaxtyping import Array
 
+from ..stored import stored_jit
 from .grid import PhaseGrid
 from .model import DTEModel, Operating, friction_signs
 from .periodic import CycleCoefficients
@@ -121,10 +122,10 @@ def iso_loss_factor(pair) -> float:
     return math.pi * (u + 1) / (pair.pinion.teeth * u) * (1 - eps + eps1**2 + eps2**2)
 
 
-_loss_jit = eqx.filter_jit(loss_coefficients)
+_loss_jit = stored_jit(loss_coefficients)
 
 
-@eqx.filter_jit
+@stored_jit
 def _solve_loss(model, op, coef, loss):
     from .periodic import steady_state_and_edges
 

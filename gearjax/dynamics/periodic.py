@@ -26,6 +26,7 @@ from jaxtyping import Array, Bool, Complex, Float
 
 from .. import chebyshev
 from ..errors import GearInputError, SolverError, UnstableError
+from ..stored import stored_jit
 from .grid import PhaseGrid, build_grid, min_substeps
 from .model import (
     DTEModel,
@@ -398,11 +399,11 @@ def periodic_response(model: DTEModel, op: Operating, samples_per_cycle: int = 2
     return to_physical(model, op, grid, ss)
 
 
-coefficients_jit = eqx.filter_jit(cycle_coefficients)
+coefficients_jit = stored_jit(cycle_coefficients)
 """:func:`cycle_coefficients`, compiled (shared by single solves and sweeps)."""
 
 
-@eqx.filter_jit
+@stored_jit
 def _solve_jit(model, op, coef):
     return steady_state(model, op, coef)
 

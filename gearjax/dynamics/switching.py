@@ -43,6 +43,7 @@ import numpy as np
 from jaxtyping import Array
 
 from .. import chebyshev
+from ..stored import stored_jit
 from .contact import NonlinearModel, Params, region_coefficients, sides, switches
 from .grid import PhaseGrid, build_grid, min_substeps
 from .periodic import RH_MAX, _matmul_aff, check_substeps, substep_maps
@@ -129,7 +130,7 @@ def _clenshaw(c, x):
     return chebyshev.clenshaw(c, jnp.asarray(x)[..., None])
 
 
-compiled_coefficients = eqx.filter_jit(switching_coefficients)
+compiled_coefficients = stored_jit(switching_coefficients)
 
 
 def at_operating_point(model: NonlinearModel, coef: SwitchingCoefficients,

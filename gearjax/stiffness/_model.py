@@ -18,6 +18,7 @@ import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
 from ..geometry import GearPair
+from ..stored import stored_jit
 
 
 class StiffnessModel(eqx.Module):
@@ -89,7 +90,7 @@ class Scaled(StiffnessModel):
         return self.base.jump_phases()
 
 
-@eqx.filter_jit
+@stored_jit
 def evaluate(model: StiffnessModel, tau: ArrayLike, separation: bool = False) -> Array:
     """``model.pair_stiffness(tau)`` (or ``pair_separation`` with ``separation``), compiled
     (eager evaluation of the heavier models is slow)."""

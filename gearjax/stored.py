@@ -1,0 +1,245 @@
+"""Traced programs kept between runs, so that a second run skips Python's tracing and lowering.
+
+JAX's persistent compilation cache (:func:`gearjax.enable_compilation_cache`) keeps the
+*compiled* XLA programs, but each run still traces the Python code and lowers it to StableHLO
+before it can find them: for the nonlinear sweep's scan that is about 3 s of every run
+(``experiments/benchmarks/RESULTS.md``). :func:`stored_jit` is ``equinox.filter_jit`` that
+also keeps the lowered program on disk (``jax.export``) and, in a later run with the same
+inputs, calls the stored one instead of tracing again.
+
+A stored program is found by a key that holds everything the trace depends on: the function's
+name, a hash of gearjax's own source files, the versions of JAX and the libraries whose code
+is traced (equinox, diffrax, optimistix, lineax, interpax), the float64 flag, the structure
+and the static values of the arguments, and each array's shape, dtype and placement. Where a
+static value has no stable text (a function or object printed by its address), or the inputs
+are being traced (under ``jax.grad``, ``jax.vmap`` or another ``jit``), or anything goes wrong
+in exporting, the plain ``filter_jit`` runs: the results never depend on the store. Exported
+programs are bit-for-bit the traced ones (``tests/test_stored.py``).
+
+The store is on where the compilation cache is on (the CLI, unless ``--no-cache``; a script
+after :func:`gearjax.enable_compilation_cache`), in ``cache_dir("programs")``;
+``gearjax cache clear`` empties it.
+"""
+
+from __future__ import annotations
+
+import ast
+import dataclasses
+import functools
+import hashlib
+import importlib
+import json
+import os
+from collections.abc import Callable
+from pathlib import Path
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+_folder: Path | None = None
+_loaded: dict[str, tuple | None] = {}  # key -> (program, results' layout); None: not storable
+_TRACED_LIBRARIES = ("jax", "jaxlib", "equinox", "diffrax", "optimistix", "lineax", "interpax")
+
+
+def enable(folder: str | os.PathLike | None) -> None:
+    """Keep programs in ``folder`` (None: keep none)."""
+    global _folder
+    _folder = None if folder is None else Path(folder)
+
+
+@functools.cache
+def _environment() -> str:
+    """What every trace depends on besides its arguments: gearjax's source and the versions
+    of the traced libraries."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    digest = hashlib.sha256()
+    root = Path(__file__).parent
+    for path in sorted(root.rglob("*.py")):
+        digest.update(str(path.relative_to(root)).encode())
+        digest.update(path.read_bytes())
+    for name in _TRACED_LIBRARIES:
+        try:
+            digest.update(f"{name}={version(name)};".encode())
+        except PackageNotFoundError:
+            digest.update(f"{name}=none;".encode())
+    return digest.hexdigest()
+
+
+_KNOWN = frozenset({"gearjax", "builtins", "numpy", *_TRACED_LIBRARIES})
+
+
+def _node_types(treedef):
+    data = treedef.node_data()
+    if data is not None:
+        yield data[0]
+    for child in treedef.children():
+        yield from _node_types(child)
+
+
+def _settings() -> str:
+    """JAX's settings that change a trace (those its own jit cache is keyed on), as text."""
+    try:
+        from jax._src.config import trace_context
+
+        values = trace_context()
+    except Exception:  # another JAX: its float64 flag, at least
+        values = (jax.config.jax_enable_x64,)
+    shown = (repr(v) for v in values)
+    return ";".join(v for v in shown if " at 0x" not in v)
+
+
+def _key(name: str, args) -> tuple[str, list] | None:
+    """The stored program's key and the flat array arguments; None where the call cannot be
+    stored: traced inputs, a static value without a stable text, or a type defined outside
+    gearjax and the libraries it traces (a user's own class: its code is not in the key)."""
+    dynamic, static = eqx.partition(args, eqx.is_array)
+    leaves, treedef = jax.tree_util.tree_flatten(dynamic)
+    if any(isinstance(leaf, jax.core.Tracer) for leaf in leaves):
+        return None
+    static_leaves, static_def = jax.tree_util.tree_flatten(static)
+    types = {*_node_types(treedef), *_node_types(static_def), *map(type, static_leaves)}
+    if any(t.__module__.partition(".")[0] not in _KNOWN for t in types):
+        return None
+    parts = [name, _environment(), _settings(), jax.default_backend(), str(treedef),
+             str(static_def), *(f"{type(s).__qualname__}:{s!r}" for s in static_leaves)]
+    for leaf in leaves:
+        sharding = getattr(leaf, "sharding", None)
+        parts.append(f"{jax.typeof(leaf)!r}@{sharding!r}")
+    text = "\n".join(parts)
+    if " at 0x" in text:  # printed by its address: not the same in the next run
+        return None
+    return hashlib.sha256(text.encode()).hexdigest(), leaves
+
+
+def stored_jit(fun: Callable) -> Callable:
+    """``equinox.filter_jit(fun)`` whose traced program is kept between runs (module
+    docstring). Array arguments are the program's inputs; everything else is static. The
+    results may be arrays, Python numbers, tuples, lists, dicts and equinox modules."""
+    jitted = eqx.filter_jit(fun)
+    name = f"{fun.__module__}.{fun.__qualname__}"
+
+    @functools.wraps(fun)
+    def call(*args, **kwargs):
+        if _folder is None:
+            return jitted(*args, **kwargs)
+        found = _key(name, (args, kwargs))
+        if found is None:
+            return jitted(*args, **kwargs)
+        key, leaves = found
+        if key not in _loaded:
+            _loaded[key] = _load(key) or _export(fun, (args, kwargs), leaves, key)
+        if _loaded[key] is None:
+            return jitted(*args, **kwargs)
+        program, layout = _loaded[key]
+        try:
+            results = program(*leaves)
+            if not any(getattr(leaf, "committed", False) for leaf in leaves):
+                # a stored program's results are placed on its device for good ("committed"),
+                # where the plain jit's follow their uncommitted inputs (and may then meet
+                # arrays on other devices): give them back as the plain jit would
+                results = [jnp.asarray(np.asarray(r)) for r in results]
+            return _rebuild(layout, results)
+        except Exception:  # a stored program that does not fit this run: trace afresh
+            _loaded[key] = None
+            return jitted(*args, **kwargs)
+
+    return call
+
+
+def _path(key: str, suffix: str) -> Path:
+    return _folder / f"{key}{suffix}"
+
+
+def _load(key: str):
+    from jax import export
+
+    try:
+        layout = json.loads(_path(key, ".json").read_text())
+        exported = export.deserialize(bytearray(_path(key, ".jaxexport").read_bytes()))
+    except FileNotFoundError:
+        return None
+    except Exception:  # a damaged or foreign file: export it again
+        return None
+    return jax.jit(exported.call), layout
+
+
+def _export(fun: Callable, args, leaves: list, key: str):
+    """Trace ``fun`` on ``args``, keep the program and return it with the results' layout;
+    None where it cannot be exported (then the caller runs the plain ``filter_jit``)."""
+    from jax import export
+
+    dynamic, static = eqx.partition(args, eqx.is_array)
+    treedef = jax.tree_util.tree_structure(dynamic)
+    layout = []
+
+    def flat(*arrays):
+        a, k = eqx.combine(jax.tree_util.tree_unflatten(treedef, arrays), static)
+        results = []
+        layout.append(_describe(fun(*a, **k), results))
+        return results
+
+    try:
+        exported = export.export(jax.jit(flat))(*leaves)
+        data = exported.serialize()
+    except Exception:
+        return None
+    try:
+        _folder.mkdir(parents=True, exist_ok=True)
+        for suffix, content in ((".json", json.dumps(layout[0]).encode()), (".jaxexport", data)):
+            tmp = _path(key, f".{os.getpid()}.tmp")
+            tmp.write_bytes(content)
+            os.replace(tmp, _path(key, suffix))
+    except OSError:  # a read-only cache: use it in this run only
+        pass
+    return jax.jit(exported.call), layout[0]
+
+
+class _NotStorable(Exception):
+    pass
+
+
+def _describe(tree, arrays: list):
+    """A JSON description of the results ``tree`` with its arrays appended to ``arrays``."""
+    if isinstance(tree, jax.Array | np.ndarray | jax.core.Tracer):
+        arrays.append(tree)
+        return {"a": len(arrays) - 1}
+    if tree is None:
+        return None
+    if type(tree) in (bool, int, float, str):  # (not NumPy's scalars: their text differs)
+        return {"v": repr(tree)}
+    if isinstance(tree, tuple | list):
+        return {"t" if isinstance(tree, tuple) else "l": [_describe(x, arrays) for x in tree]}
+    if isinstance(tree, dict) and all(isinstance(k, str) for k in tree):
+        return {"d": {k: _describe(v, arrays) for k, v in tree.items()}}
+    if isinstance(tree, eqx.Module) and "<locals>" not in type(tree).__qualname__:
+        return {"m": f"{type(tree).__module__}:{type(tree).__qualname__}",
+                "f": {f.name: _describe(getattr(tree, f.name), arrays)
+                      for f in dataclasses.fields(tree)}}
+    raise _NotStorable(type(tree).__qualname__)
+
+
+def _rebuild(layout, arrays: list):
+    """The results that :func:`_describe` described."""
+    if layout is None:
+        return None
+    if "m" in layout:
+        module, qualname = layout["m"].split(":")
+        cls = importlib.import_module(module)
+        for part in qualname.split("."):
+            cls = getattr(cls, part)
+        tree = object.__new__(cls)  # as equinox rebuilds a module from its leaves
+        for name, field in layout["f"].items():
+            object.__setattr__(tree, name, _rebuild(field, arrays))
+        return tree
+    ((kind, value),) = layout.items()
+    if kind == "a":
+        return arrays[value]
+    if kind == "v":
+        return ast.literal_eval(value)
+    if kind in ("t", "l"):
+        items = [_rebuild(x, arrays) for x in value]
+        return tuple(items) if kind == "t" else items
+    return {k: _rebuild(v, arrays) for k, v in value.items()}

@@ -1,0 +1,108 @@
+"""The store of traced programs (gearjax.stored): a program loaded from disk gives exactly what
+the plain trace gives, and calls it cannot key safely are traced as before."""
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import gearjax.stored as stored
+from gearjax.dynamics.model import DTEModel
+from gearjax.dynamics.periodic import coefficients_jit, make_grid
+from gearjax.stiffness import PotentialEnergy, evaluate
+
+
+@pytest.fixture
+def store(tmp_path, monkeypatch):
+    """A store in ``tmp_path`` with nothing loaded yet (restored afterwards)."""
+    monkeypatch.setattr(stored, "_folder", tmp_path)
+    monkeypatch.setattr(stored, "_loaded", {})
+    return tmp_path
+
+
+def _same(a, b):
+    assert jax.tree_util.tree_structure(a) == jax.tree_util.tree_structure(b)
+    for x, y in zip(jax.tree_util.tree_leaves(a), jax.tree_util.tree_leaves(b), strict=True):
+        assert np.asarray(x).dtype == np.asarray(y).dtype
+        np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
+
+
+def _from_disk(monkeypatch, call):
+    """``call()`` in a run that must load its program (tracing it again fails the test)."""
+    stored._loaded.clear()
+
+    def no_trace(*args):
+        raise AssertionError("traced again instead of loading the stored program")
+
+    with monkeypatch.context() as m:
+        m.setattr(stored, "_export", no_trace)
+        return call()
+
+
+def test_a_stored_program_gives_what_the_trace_gives(pair, store, monkeypatch):
+    """Bit for bit, for array results (a stiffness evaluation) and for results that are an
+    equinox module (the cycle coefficients): traced and stored, then loaded from disk, against
+    the plain ``filter_jit`` with the store off."""
+    model = DTEModel(PotentialEnergy(pair))
+    grid = make_grid(model, np.array([300.0, 900.0]), 64, None, [0.1], [0.05])
+    tau = jnp.linspace(0.0, 1.0, 97)
+    calls = {"evaluate": lambda: evaluate(model.stiffness, tau),
+             "coefficients": lambda: coefficients_jit(model, grid)}
+    before = len(list(store.glob("*.jaxexport")))  # (the model's mean stiffness is one)
+    first = {k: f() for k, f in calls.items()}
+    assert len(list(store.glob("*.jaxexport"))) == before + 2
+    assert len(list(store.glob("*.json"))) == before + 2
+    loaded = {k: _from_disk(monkeypatch, f) for k, f in calls.items()}
+    with monkeypatch.context() as m:
+        m.setattr(stored, "_folder", None)
+        plain = {k: f() for k, f in calls.items()}
+    for k in calls:
+        _same(first[k], plain[k])
+        _same(loaded[k], plain[k])
+    assert type(loaded["coefficients"]) is type(plain["coefficients"])
+    # the results follow their (uncommitted) inputs, as the plain jit's do
+    assert not loaded["evaluate"].committed
+    # another shape is another program
+    evaluate(model.stiffness, tau[:50])
+    assert len(list(store.glob("*.jaxexport"))) == before + 3
+
+
+def test_what_cannot_be_keyed_is_traced(pair, store):
+    """A static function (printed by its address), a class of the user's own (its code is not in
+    the key) and traced inputs (under ``jax.grad``) run the plain ``filter_jit``: nothing is
+    stored, and the results and the gradient are the plain ones."""
+
+    class Mine(eqx.Module):  # a user's model: editing it between runs must not go unseen
+        k: jax.Array
+
+        def __call__(self, x):
+            return self.k * x
+
+    f = stored.stored_jit(lambda fn, x: fn(x) ** 2)
+    x = jnp.arange(3.0)
+    assert stored._key("f", ((lambda y: y, x), {})) is None
+    assert stored._key("f", ((Mine(jnp.asarray(2.0)), x), {})) is None
+    np.testing.assert_array_equal(f(lambda y: jnp.sin(y), x), jnp.sin(x) ** 2)
+    np.testing.assert_array_equal(f(Mine(jnp.asarray(2.0)), x), (2.0 * x) ** 2)
+    assert not list(store.iterdir())
+    square = stored.stored_jit(lambda x: jnp.sum(x ** 3))
+    np.testing.assert_allclose(jax.grad(square)(x), 3 * x ** 2, rtol=0, atol=0)
+    assert not list(store.iterdir())
+    square(x)  # a concrete call is stored
+    assert len(list(store.glob("*.jaxexport"))) == 1
+
+
+def test_a_damaged_store_is_traced_again(pair, store, monkeypatch):
+    """A damaged file (a crash mid-write, another version's bytes) is not trusted: the call is
+    traced again and gives the right numbers."""
+    tau = jnp.linspace(0.0, 1.0, 33)
+    model = PotentialEnergy(pair)
+    good = np.asarray(evaluate(model, tau))
+    (path,) = store.glob("*.jaxexport")
+    path.write_bytes(b"not a program")
+    stored._loaded.clear()
+    np.testing.assert_array_equal(np.asarray(evaluate(model, tau)), good)
+    stored._loaded.clear()
+    np.testing.assert_array_equal(np.asarray(_from_disk(monkeypatch,
+                                                        lambda: evaluate(model, tau))), good)
