@@ -40,6 +40,7 @@ import numpy as np
 
 _folder: Path | None = None
 _loaded: dict[str, tuple | None] = {}  # key -> (program, results' layout); None: not storable
+_keys: dict[tuple, str | None] = {}  # a call's signature -> its key
 _TRACED_LIBRARIES = ("jax", "jaxlib", "equinox", "diffrax", "optimistix", "lineax", "interpax")
 
 
@@ -91,15 +92,31 @@ def _settings() -> str:
     return ";".join(v for v in shown if " at 0x" not in v)
 
 
-def _key(name: str, args) -> tuple[str, list] | None:
-    """The stored program's key and the flat array arguments; None where the call cannot be
-    stored: traced inputs, a static value without a stable text, or a type defined outside
-    gearjax and the libraries it traces (a user's own class: its code is not in the key)."""
+def _key(name: str, args) -> tuple[str, list, bool] | None:
+    """The stored program's key, the flat array arguments and whether any of them is placed
+    on a device for good ("committed"); None where the call cannot be stored: traced inputs,
+    a static value without a stable text, or a type defined outside gearjax and the libraries
+    it traces (a user's own class: its code is not in the key)."""
     dynamic, static = eqx.partition(args, eqx.is_array)
     leaves, treedef = jax.tree_util.tree_flatten(dynamic)
     if any(isinstance(leaf, jax.core.Tracer) for leaf in leaves):
         return None
     static_leaves, static_def = jax.tree_util.tree_flatten(static)
+    # (the text below takes milliseconds for a large model: once per signature in a run)
+    avals = tuple((leaf.shape, leaf.dtype, getattr(leaf, "weak_type", False),
+                   getattr(leaf, "sharding", None), getattr(leaf, "committed", False))
+                  for leaf in leaves)
+    signature = (name, treedef, static_def, tuple(static_leaves), avals)
+    try:
+        key = _keys[signature]
+    except KeyError:
+        key = _keys[signature] = _key_text(name, treedef, static_def, static_leaves, leaves)
+    except TypeError:  # an unhashable static value
+        key = _key_text(name, treedef, static_def, static_leaves, leaves)
+    return None if key is None else (key, leaves, any(a[-1] for a in avals))
+
+
+def _key_text(name, treedef, static_def, static_leaves, leaves) -> str | None:
     types = {*_node_types(treedef), *_node_types(static_def), *map(type, static_leaves)}
     if any(t.__module__.partition(".")[0] not in _KNOWN for t in types):
         return None
@@ -111,7 +128,7 @@ def _key(name: str, args) -> tuple[str, list] | None:
     text = "\n".join(parts)
     if " at 0x" in text:  # printed by its address: not the same in the next run
         return None
-    return hashlib.sha256(text.encode()).hexdigest(), leaves
+    return hashlib.sha256(text.encode()).hexdigest()
 
 
 def stored_jit(fun: Callable) -> Callable:
@@ -128,7 +145,7 @@ def stored_jit(fun: Callable) -> Callable:
         found = _key(name, (args, kwargs))
         if found is None:
             return jitted(*args, **kwargs)
-        key, leaves = found
+        key, leaves, committed = found
         if key not in _loaded:
             _loaded[key] = _load(key) or _export(fun, (args, kwargs), leaves, key)
         if _loaded[key] is None:
@@ -136,7 +153,7 @@ def stored_jit(fun: Callable) -> Callable:
         program, layout = _loaded[key]
         try:
             results = program(*leaves)
-            if not any(getattr(leaf, "committed", False) for leaf in leaves):
+            if not committed:
                 # a stored program's results are placed on its device for good ("committed"),
                 # where the plain jit's follow their uncommitted inputs (and may then meet
                 # arrays on other devices): give them back as the plain jit would

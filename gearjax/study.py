@@ -65,16 +65,18 @@ def run_study(pair_file: PairFile, s: StudySettings, out: str | Path, progress: 
     """Run the sweep (and the torque study), write ``sweep.nc`` and figures to ``out``."""
     from concurrent.futures import ThreadPoolExecutor
 
+    if not s.torque:
+        raise GearInputError("--torque", None, "is required (the gear file has no input_torque)")
     with OutputFolder(out) as folder:
-        results = _compute(pair_file, s, progress, log)
-        build = results.pop("build")
-        model = build(s.torque[0]) if callable(build) and not isinstance(build, DTEModel) \
-            else build
-        # the torque study (compiled code, which releases the GIL) runs in a thread while
-        # this one draws the sweep's figures; its own figures follow
+        build = model_for(pair_file, s)
+        # the torque study runs in a thread beside the sweep (whose compiled scan releases the
+        # GIL) and the drawing of its figures; its own figures follow
         pool = ThreadPoolExecutor(1)
         try:
             study = _torque_study(pool, build, s, log)
+            results = _compute(pair_file, s, progress, log, build)
+            model = build(s.torque[0]) if callable(build) and not isinstance(build, DTEModel) \
+                else build
             folder.add("sweep.nc", netcdf_bytes(results["sweep"]))
             sweep_figures(results["sweep"], model, folder, study is not None)
             if study is not None:
@@ -94,10 +96,7 @@ def run_study(pair_file: PairFile, s: StudySettings, out: str | Path, progress: 
     return results
 
 
-def _compute(pair_file: PairFile, s: StudySettings, progress, log) -> dict:
-    if not s.torque:
-        raise GearInputError("--torque", None, "is required (the gear file has no input_torque)")
-    build = model_for(pair_file, s)
+def _compute(pair_file: PairFile, s: StudySettings, progress, log, build) -> dict:
     log(f"sweep: {len(s.speed_rpm)} speeds x {len(s.mu)} mu x {len(s.damping_ratio)} zeta x "
         f"{len(s.torque)} torque(s), stiffness {s.stiffness}")
     if s.contact == "nonlinear":
@@ -128,7 +127,7 @@ def _compute(pair_file: PairFile, s: StudySettings, progress, log) -> dict:
             ds = sweep(build, s.speed_rpm, s.mu, s.damping_ratio, s.torque,
                        samples_per_cycle=s.samples_per_cycle, progress=progress,
                        bearings=cases[0][1])
-    return {"sweep": ds, "build": build}
+    return {"sweep": ds}
 
 
 def _torque_study(pool, build, s: StudySettings, log):
