@@ -1,3 +1,4 @@
 from . import run
 
-run()
+if __name__ == "__main__":  # (not where multiprocessing imports this module again)
+    run()
