@@ -42,6 +42,7 @@ from .fitting import (
     _statistics,
 )
 from .stiffness import Scaled
+from .stored import stored_jit
 
 
 @dataclass(frozen=True)
@@ -141,7 +142,7 @@ class _RunupProblem(eqx.Module):
         return jnp.log(amp) - self.log_amp
 
 
-_amplitudes_jit = eqx.filter_jit(lambda problem, p: problem.amplitudes(p))
+_amplitudes_jit = stored_jit(lambda problem, p: problem.amplitudes(p))
 
 
 

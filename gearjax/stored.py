@@ -134,9 +134,13 @@ def _key_text(name, treedef, static_def, static_leaves, leaves) -> str | None:
 def stored_jit(fun: Callable) -> Callable:
     """``equinox.filter_jit(fun)`` whose traced program is kept between runs (module
     docstring). Array arguments are the program's inputs; everything else is static. The
-    results may be arrays, Python numbers, tuples, lists, dicts and equinox modules."""
+    results may be arrays, Python numbers, tuples, lists, dicts and equinox modules. ``fun``
+    must be a function of gearjax's own (elsewhere this is plain ``filter_jit``)."""
     jitted = eqx.filter_jit(fun)
-    name = f"{fun.__module__}.{fun.__qualname__}"
+    code = getattr(fun, "__code__", None)
+    if code is None or not getattr(fun, "__module__", "").startswith("gearjax."):
+        return jitted  # only gearjax's own functions: their code is in the key
+    name = f"{fun.__module__}.{fun.__qualname__}:{code.co_firstlineno}"  # (lambdas apart)
 
     @functools.wraps(fun)
     def call(*args, **kwargs):

@@ -13,7 +13,6 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -22,6 +21,7 @@ import xarray as xr
 from .dynamics.hunting import ToothErrors, hunting_period, hunting_states, line_amplitudes
 from .dynamics.model import DTEModel, Operating, require_coulomb
 from .dynamics.periodic import coefficients_jit, make_grid
+from .stored import stored_jit
 from .sweep import grid_values
 
 SHAFT_ORDERS = 5
@@ -42,7 +42,7 @@ def _spectrum_lines(xi, n_cycles: int, z1: int, z2: int, orders: int):
     return mesh, shaft[0], shaft[1], side[0], side[1]
 
 
-@eqx.filter_jit
+@stored_jit
 def _batch(model, coef, errors, speed, torque, mu, zeta, orders: int):
     def one(s, t, m, z):
         op = Operating(s, t, m, z)

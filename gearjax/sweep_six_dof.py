@@ -10,7 +10,6 @@ speed costs what it needs.
 
 from __future__ import annotations
 
-import equinox as eqx
 import numpy as np
 import xarray as xr
 
@@ -19,9 +18,10 @@ from .dynamics.efficiency import efficiency
 from .dynamics.linear_cycle import substeps_for_rate
 from .dynamics.model import Operating
 from .dynamics.post import order_amplitudes
+from .stored import stored_jit
 
 
-@eqx.filter_jit
+@stored_jit
 def _batch_jit(model, coef, speed, torque, mu, zeta, orders: int):
     op = Operating(speed, torque, mu, zeta)
     ss = six_dof.steady_state(model, op, coef)

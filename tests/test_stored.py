@@ -21,6 +21,13 @@ def store(tmp_path, monkeypatch):
     return tmp_path
 
 
+def _total_stiffness(model, tau):
+    return model(tau) if callable(model) else model.pair_stiffness(tau).sum(-1)
+
+
+_total_stiffness.__module__ = "gearjax.tests_stand_in"  # as if gearjax's own
+
+
 def _same(a, b):
     assert jax.tree_util.tree_structure(a) == jax.tree_util.tree_structure(b)
     for x, y in zip(jax.tree_util.tree_leaves(a), jax.tree_util.tree_leaves(b), strict=True):
@@ -70,8 +77,9 @@ def test_a_stored_program_gives_what_the_trace_gives(pair, store, monkeypatch):
 
 def test_what_cannot_be_keyed_is_traced(pair, store):
     """A static function (printed by its address), a class of the user's own (its code is not in
-    the key) and traced inputs (under ``jax.grad``) run the plain ``filter_jit``: nothing is
-    stored, and the results and the gradient are the plain ones."""
+    the key), traced inputs (under ``jax.grad``) and a function from outside gearjax run the
+    plain ``filter_jit``: nothing is stored, and the results and the gradient are the plain
+    ones."""
 
     class Mine(eqx.Module):  # a user's model: editing it between runs must not go unseen
         k: jax.Array
@@ -79,17 +87,25 @@ def test_what_cannot_be_keyed_is_traced(pair, store):
         def __call__(self, x):
             return self.k * x
 
-    f = stored.stored_jit(lambda fn, x: fn(x) ** 2)
-    x = jnp.arange(3.0)
+    x = jnp.linspace(0.0, 1.0, 7)
     assert stored._key("f", ((lambda y: y, x), {})) is None
     assert stored._key("f", ((Mine(jnp.asarray(2.0)), x), {})) is None
-    np.testing.assert_array_equal(f(lambda y: jnp.sin(y), x), jnp.sin(x) ** 2)
-    np.testing.assert_array_equal(f(Mine(jnp.asarray(2.0)), x), (2.0 * x) ** 2)
+    # a gearjax function with a user's class in its arguments
+    sums = stored.stored_jit(_total_stiffness)
+    model = PotentialEnergy(pair)
+    np.testing.assert_array_equal(sums(Mine(jnp.asarray(2.0)), x), 2.0 * x)
     assert not list(store.iterdir())
-    square = stored.stored_jit(lambda x: jnp.sum(x ** 3))
-    np.testing.assert_allclose(jax.grad(square)(x), 3 * x ** 2, rtol=0, atol=0)
+    # under jax.grad: traced through, the plain derivative
+    grad = jax.grad(lambda t: jnp.sum(sums(model, t)))(x)
+    with_plain = jax.grad(lambda t: jnp.sum(model.pair_stiffness(t).sum(-1)))(x)
+    np.testing.assert_allclose(grad, with_plain, rtol=1e-12)  # (jit against eager)
     assert not list(store.iterdir())
-    square(x)  # a concrete call is stored
+    # a function from outside gearjax is not stored at all
+    outside = stored.stored_jit(lambda t: jnp.sum(t ** 3))
+    np.testing.assert_allclose(jax.grad(outside)(x), 3 * x ** 2, rtol=1e-15)
+    outside(x)
+    assert not list(store.iterdir())
+    sums(model, x)  # a concrete call with gearjax's own types is stored
     assert len(list(store.glob("*.jaxexport"))) == 1
 
 

@@ -22,6 +22,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ..stored import stored_jit
 from .contact import Contact, NonlinearModel, params
 from .model import DTEModel, Operating
 from .shooting import STABLE_TOL, _multipliers
@@ -59,7 +60,7 @@ def _residual(model, coef, p, z):
     return cycle_map(model, coef, _at(p, z[2]), z[:2]) - z[:2]
 
 
-@eqx.filter_jit
+@stored_jit
 def _correct(model, coef, p, z_pred, tangent):
     def g(z):
         return jnp.concatenate([_residual(model, coef, p, z), (tangent @ (z - z_pred))[None]])

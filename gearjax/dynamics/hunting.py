@@ -47,6 +47,7 @@ from jaxtyping import Array, Float
 
 from ..errors import GearInputError, SolverError, UnstableError
 from ..geometry import GearPair
+from ..stored import stored_jit
 from .model import DTEModel, Operating, check_operating, require_coulomb
 from .periodic import (
     _STABLE_TOL,
@@ -251,7 +252,7 @@ def basis_weights(model: DTEModel, errors: ToothErrors) -> Array:
     return jnp.stack(cols, -1)
 
 
-@eqx.filter_jit
+@stored_jit
 def hunting_states(model: DTEModel, op: Operating, coef: CycleCoefficients,
                    errors: ToothErrors):
     """Normalised states ``(xi, xi')`` at every sample of the hunting period (``N x 2 x M``)

@@ -31,6 +31,7 @@ from jaxtyping import Array, ArrayLike, Float
 from ..errors import GearInputError
 from ..friction import Coulomb, FrictionLaw
 from ..stiffness import StiffnessModel, mean_stiffness
+from ..stored import stored_jit
 
 
 class Operating(eqx.Module):
@@ -141,7 +142,7 @@ class DTEModel(eqx.Module):
         return tuple(sorted(jumps))
 
 
-_slot_terms_jit = eqx.filter_jit(lambda model, tau: model._slot_terms(tau))
+_slot_terms_jit = stored_jit(lambda model, tau: model._slot_terms(tau))
 
 
 def check_operating(op: Operating) -> None:

@@ -13,6 +13,7 @@ import numpy as np
 from jaxtyping import Array
 
 from ..errors import SolverError
+from ..stored import stored_jit
 from .contact import Contact, NonlinearModel, mesh_force, params
 from .model import DTEModel, Operating, check_operating
 from .periodic import UnstableError, periodic_response
@@ -50,9 +51,9 @@ class NonlinearResponse(eqx.Module):
     unresolved: int
 
 
-_shoot = eqx.filter_jit(shoot)
-_find = eqx.filter_jit(find_orbit)
-_cycle = eqx.filter_jit(cycle)  # (one program for every operating point: the data are inputs)
+_shoot = stored_jit(shoot)
+_find = stored_jit(find_orbit)
+_cycle = stored_jit(cycle)  # (one program for every operating point: the data are inputs)
 
 
 def nonlinear_response(model: DTEModel, contact: Contact, op: Operating,

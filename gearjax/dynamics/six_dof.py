@@ -47,6 +47,7 @@ import numpy as np
 from jaxtyping import Array, Float
 
 from ..errors import GearInputError, SolverError, UnstableError
+from ..stored import stored_jit
 from .efficiency import friction_power
 from .grid import PhaseGrid, build_grid
 from .linear_cycle import (
@@ -212,7 +213,7 @@ def output_signs(model: SixDOFModel, op: Operating, coef: SixDOFCoefficients) ->
         jnp.atleast_1d(op.speed), jnp.atleast_1d(op.torque))
 
 
-coefficients_jit = eqx.filter_jit(six_dof_coefficients)
+coefficients_jit = stored_jit(six_dof_coefficients)
 
 
 def _parameters(model: SixDOFModel, op: Operating):
@@ -409,7 +410,7 @@ class SixDOFResponse(eqx.Module):
     det_expected: Array
 
 
-@eqx.filter_jit
+@stored_jit
 def _solve_jit(model, op, coef):
     ss = steady_state(model, op, coef)
     return ss, responses(model, op, coef, ss.x)
