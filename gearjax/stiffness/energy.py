@@ -32,6 +32,7 @@ import numpy as np
 from jaxtyping import Array, ArrayLike
 
 from ..geometry import GearPair
+from ..stored import stored_jit
 from ..tooth import (
     ToothShape,
     fillet_point,
@@ -184,7 +185,7 @@ def tooth_fit_report(pair: GearPair) -> dict[str, float | bool | str]:
     return out
 
 
-@jax.jit
+@stored_jit
 def _tooth_values(pair: GearPair):
     """The numbers of :func:`tooth_fit_report`, in one compiled call."""
     return [dict(cutter_addendum=t.cutter_addendum, cutter_tip_radius=t.cutter_tip_radius,
