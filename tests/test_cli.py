@@ -140,3 +140,29 @@ def test_second_run_compiles_nothing(tmp_path):
     hits = [r.stderr.count("Persistent compilation cache hit") for r in runs]
     assert finished[0] > 10 and hits[0] < finished[0]  # the first run compiled
     assert hits[1] == finished[1] == finished[0]  # the second loaded all, compiled none
+
+
+def test_cache_clear_empties_both_caches(tmp_path, monkeypatch, capsys):
+    """``gearjax cache clear`` removes the compiled programs and the stored traced ones, both
+    where they lie in the user cache folder (two folders) and in ``GEARJAX_CACHE_DIR`` (one)."""
+    from gearjax.cli import main
+
+    monkeypatch.delenv("GEARJAX_CACHE_DIR", raising=False)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "home"))
+    folders = [tmp_path / "home" / "gearjax" / kind for kind in ("xla", "programs")]
+    for folder in folders:
+        folder.mkdir(parents=True)
+        (folder / "a").write_bytes(b"x")
+    assert main(["cache"]) == 0
+    assert "2 cached programs" in capsys.readouterr().out
+    assert main(["cache", "clear"]) == 0
+    assert "removed 2 cached programs" in capsys.readouterr().out
+    assert not any(folder.exists() for folder in folders)
+    one = tmp_path / "one"
+    monkeypatch.setenv("GEARJAX_CACHE_DIR", str(one))
+    (one / "programs").mkdir(parents=True)
+    (one / "b").write_bytes(b"x")
+    (one / "programs" / "c").write_bytes(b"x")
+    assert main(["cache", "clear"]) == 0
+    assert "removed 2 cached programs" in capsys.readouterr().out
+    assert not one.exists()
