@@ -8,12 +8,15 @@ also keeps the lowered program on disk (``jax.export``) and, in a later run with
 inputs, calls the stored one instead of tracing again.
 
 A stored program is found by a key that holds everything the trace depends on: the function's
-name, a hash of gearjax's own source files, the versions of JAX and the libraries whose code
-is traced (equinox, diffrax, optimistix, lineax, interpax), the float64 flag, the structure
-and the static values of the arguments, and each array's shape, dtype and placement. Where a
-static value has no stable text (a function or object printed by its address), or the inputs
-are being traced (under ``jax.grad``, ``jax.vmap`` or another ``jit``), or anything goes wrong
-in exporting, the plain ``filter_jit`` runs: the results never depend on the store. Exported
+module, name and line, a hash of gearjax's own source files, the versions of JAX and the
+libraries whose code is traced (equinox, diffrax, optimistix, lineax, interpax), JAX's trace
+settings (float64 among them), the backend, the structure and the static values of the
+arguments, and each array's shape, dtype and placement. Where a static value has no stable
+text (a function or object printed by its address), an argument's type comes from outside
+gearjax and those libraries (a user's class: its code is not in the key), the inputs are being
+traced (under ``jax.grad``, ``jax.vmap`` or another ``jit``), the function is not gearjax's
+own, or anything goes wrong in exporting, the plain ``filter_jit`` runs: the results never
+depend on the store. Exported
 programs are bit-for-bit the traced ones (``tests/test_stored.py``).
 
 The store is on where the compilation cache is on (the CLI, unless ``--no-cache``; a script
@@ -42,6 +45,7 @@ _folder: Path | None = None
 _loaded: dict[str, tuple | None] = {}  # key -> (program, results' layout); None: not storable
 _keys: dict[tuple, str | None] = {}  # a call's signature -> its key
 _TRACED_LIBRARIES = ("jax", "jaxlib", "equinox", "diffrax", "optimistix", "lineax", "interpax")
+_KNOWN = frozenset({"gearjax", "builtins", "numpy", *_TRACED_LIBRARIES})  # (argument types)
 
 
 def enable(folder: str | os.PathLike | None) -> None:
@@ -67,9 +71,6 @@ def _environment() -> str:
         except PackageNotFoundError:
             digest.update(f"{name}=none;".encode())
     return digest.hexdigest()
-
-
-_KNOWN = frozenset({"gearjax", "builtins", "numpy", *_TRACED_LIBRARIES})
 
 
 def _node_types(treedef):
@@ -180,9 +181,7 @@ def _load(key: str):
     try:
         layout = json.loads(_path(key, ".json").read_text())
         exported = export.deserialize(bytearray(_path(key, ".jaxexport").read_bytes()))
-    except FileNotFoundError:
-        return None
-    except Exception:  # a damaged or foreign file: export it again
+    except Exception:  # none yet, or a damaged or foreign file: export it (again)
         return None
     return jax.jit(exported.call), layout
 
