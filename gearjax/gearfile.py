@@ -23,7 +23,8 @@ Layout (``README.md`` gives the full key list)::
                 roughness_gear (Ra), oil_type (optional: mineral, pao, polyglycol,
                 polyglycol-water-soluble): the lubricated friction laws (--friction-law)
 
-Each dimensional value is a string with units, parsed by pint, or a bare number in SI units.
+Each dimensional value is a string with units (:mod:`gearjax.units`), or a bare number in SI
+units.
 """
 
 from __future__ import annotations

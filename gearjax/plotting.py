@@ -219,9 +219,9 @@ def efficiency_curves(ds, x="speed_rpm", ax=None):
             label = _mu(ds, mu) + ("" if g is None else f", T = {g:.4g} N m")
             xs = np.asarray(part[x])
             if x == "torque_n_m":
-                from .units import registry
+                from .units import unit_factor
 
-                xs = registry().Quantity(xs, "N*m").to("lbf*in").magnitude
+                xs = xs / unit_factor("lbf*in", "torque")
             ax.plot(xs, part["efficiency"].sel(mu=mu) * 100, label=label)
     ax.set_xlabel("pinion speed (rpm)" if x == "speed_rpm" else "pinion torque (lbf in)")
     ax.set_ylabel("mesh efficiency (%)")
@@ -238,9 +238,9 @@ def ptp_vs_torque(ds, speed_rpm=None, ax=None):
     sel = ds if speed_rpm is None else ds.sel(speed_rpm=speed_rpm, method="nearest")
     if "speed_rpm" in sel["dte_ptp_m"].dims:
         sel = sel.isel(speed_rpm=0)
-    from .units import registry
+    from .units import unit_factor
 
-    torque_lbf_in = registry().Quantity(np.asarray(sel.torque_n_m), "N*m").to("lbf*in").magnitude
+    torque_lbf_in = np.asarray(sel.torque_n_m) / unit_factor("lbf*in", "torque")
     for mu, style in zip(np.atleast_1d(sel.mu.values), ("--", "-", ":", "-."), strict=False):
         ax.plot(torque_lbf_in, sel["dte_ptp_m"].sel(mu=mu) * 1e6, style, marker="o",
                 label=_mu(ds, mu))

@@ -17,7 +17,7 @@ from .errors import GearInputError
 from .gearfile import PairFile
 from .stiffness.factory import build_stiffness
 from .sweep import netcdf_bytes, sweep
-from .units import registry
+from .units import parse_quantity
 from .writing import OutputFolder
 
 PAPER_MEAN_STIFFNESS = "4.56e6 lbf/in"
@@ -274,4 +274,4 @@ def _nonlinear_figures(ds, folder: OutputFolder) -> list[Path]:
 
 
 def paper_mean_stiffness() -> float:
-    return float(registry().Quantity(PAPER_MEAN_STIFFNESS).to("N/m").magnitude)
+    return parse_quantity("PAPER_MEAN_STIFFNESS", PAPER_MEAN_STIFFNESS, "stiffness")
