@@ -26,7 +26,13 @@ from ..stored import stored_jit
 from .contact import Contact, NonlinearModel, params
 from .model import DTEModel, Operating
 from .shooting import STABLE_TOL, _multipliers
-from .switching import compiled_coefficients, cycle, cycle_map, make_switching_grid, substeps_for
+from .switching import (
+    compiled_coefficients,
+    compiled_cycle,
+    cycle_map,
+    make_switching_grid,
+    substeps_for,
+)
 
 _NEWTON_STEPS = 8
 _TOL = 1e-10
@@ -62,29 +68,40 @@ def _residual(model, coef, p, z):
 
 @stored_jit
 def _correct(model, coef, p, z_pred, tangent):
+    """Newton on the extended system from ``z_pred``. The residual and its Jacobian come from
+    one forward-mode pass, and the last iteration's Jacobian gives the tangent and the
+    multipliers (the point moves by that iteration's step, below the tolerance, after it), so
+    the program holds one linearised copy of the cycle map (compiling it costs a third of
+    what three copies did)."""
     def g(z):
-        return jnp.concatenate([_residual(model, coef, p, z), (tangent @ (z - z_pred))[None]])
+        out = jnp.concatenate([_residual(model, coef, p, z), (tangent @ (z - z_pred))[None]])
+        return out, out
 
     def body(c):
-        z, k, _ = c
-        val, jac = g(z), jax.jacfwd(g)(z)
+        z, k, _, _ = c
+        jac, val = jax.jacfwd(g, has_aux=True)(z)
         dz = jnp.linalg.solve(jac, -val)
-        return z + dz, k + 1, jnp.max(jnp.abs(dz))
+        return z + dz, k + 1, jnp.max(jnp.abs(dz)), jac
 
     def cond(c):
-        _, k, size = c
+        _, k, size, _ = c
         return (k < _NEWTON_STEPS) & (size > _TOL * (1 + jnp.max(jnp.abs(z_pred))))
 
-    z, k, size = jax.lax.while_loop(cond, body, (z_pred, jnp.asarray(0), jnp.asarray(jnp.inf)))
-    jac = jax.jacfwd(lambda y: _residual(model, coef, p, y))(z)  # (2, 3)
+    init = (z_pred, jnp.asarray(0), jnp.asarray(jnp.inf), jnp.zeros((3, 3), z_pred.dtype))
+    z, k, size, jac = jax.lax.while_loop(cond, body, init)
+    jac = jac[:2]  # D F, (2, 3)
     t = jnp.cross(jac[0], jac[1])
     t = t / jnp.linalg.norm(t)
     t = jnp.where(t @ tangent < 0, -t, t)
     lam = _multipliers(jac[:, :2] + jnp.eye(2))
-    _, samples, _ = cycle(model, coef, _at(p, z[2]), z[:2])
-    ptp = jnp.max(samples[:, 0]) - jnp.min(samples[:, 0])
     ok = (size <= _TOL * (1 + jnp.max(jnp.abs(z_pred)))) & jnp.all(jnp.isfinite(z))
-    return z, t, lam, ptp, ok, k
+    return z, t, lam, ok, k
+
+
+def _ptp(model, coef, p, z) -> float:
+    """Peak-to-peak normalised DTE of the orbit through ``z`` (the shared cycle program)."""
+    _, samples, _ = compiled_cycle(model, coef, _at(p, z[2]), z[:2])
+    return float(np.ptp(np.asarray(samples[:, 0])))
 
 
 def continue_branch(model: DTEModel, contact: Contact, op: Operating, stop_rpm: float, x0,
@@ -115,21 +132,21 @@ def continue_branch(model: DTEModel, contact: Contact, op: Operating, stop_rpm: 
     direction = -1.0 if stop_rpm > start_rpm else 1.0  # r falls as the speed rises
     z = jnp.array([float(x0[0]), float(x0[1]), float(p.r)])
     tangent = jnp.array([0.0, 0.0, direction])
-    z, tangent, lam, ptp, ok, _ = _correct(nl, coef, p, z, tangent)
+    z, tangent, lam, ok, _ = _correct(nl, coef, p, z, tangent)
     if not bool(ok):
         raise RuntimeError("continuation: the start is not a period-1 orbit")
-    points = [(z, lam, ptp)]
+    points = [(z, lam, _ptp(nl, coef, p, z))]
     tangents = [tangent]
     step = ds
     while len(points) < max_points:
-        z_new, t_new, lam, ptp, ok, k = _correct(nl, coef, p, z + step * tangent, tangent)
+        z_new, t_new, lam, ok, k = _correct(nl, coef, p, z + step * tangent, tangent)
         if not bool(ok) or float(jnp.linalg.norm(z_new - z)) > 3 * step:
             step /= 2
             if step < 1e-6:
                 break
             continue
         z, tangent = z_new, t_new
-        points.append((z, lam, ptp))
+        points.append((z, lam, _ptp(nl, coef, p, z)))
         tangents.append(tangent)
         if int(k) <= 3:
             step = min(step * 1.5, ds_max)

@@ -18,7 +18,12 @@ from .contact import Contact, NonlinearModel, mesh_force, params
 from .model import DTEModel, Operating, check_operating
 from .periodic import UnstableError, periodic_response
 from .shooting import find_orbit, shoot
-from .switching import compiled_coefficients, cycle, make_switching_grid, substeps_for
+from .switching import (
+    compiled_coefficients,
+    compiled_cycle,
+    make_switching_grid,
+    substeps_for,
+)
 
 
 class NonlinearResponse(eqx.Module):
@@ -53,7 +58,6 @@ class NonlinearResponse(eqx.Module):
 
 _shoot = stored_jit(shoot)
 _find = stored_jit(find_orbit)
-_cycle = stored_jit(cycle)  # (one program for every operating point: the data are inputs)
 
 
 def nonlinear_response(model: DTEModel, contact: Contact, op: Operating,
@@ -114,7 +118,7 @@ def nonlinear_response(model: DTEModel, contact: Contact, op: Operating,
         dte, rate = np.asarray(linear.dte), np.asarray(linear.dte_rate)
         free_flight, back_flank, unresolved = 0.0, 0.0, 0
     else:
-        _, samples, stats = _cycle(nl, coef, p, jnp.asarray(x0))
+        _, samples, stats = compiled_cycle(nl, coef, p, jnp.asarray(x0))
         dte = np.asarray(samples[:, 0]) * xs
         rate = np.asarray(samples[:, 1]) * xs / tc
         free_flight, back_flank, unresolved = (float(stats.free_flight),

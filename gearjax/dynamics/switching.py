@@ -372,6 +372,9 @@ def _cycle(model: NonlinearModel, pre: Pass, x0: Array, save: bool):
     return x1, samples, CycleStats(*acc)
 
 
+compiled_cycle = stored_jit(cycle)
+""":func:`cycle` compiled (one program for every operating point: the data are inputs)."""
+
 _CLEAR = 1e-3
 """Relative clearance from zero that the control points of a switching function's cubic must
 keep for an output interval to be taken whole (the cubic's own error is below ``(r w)^4 / 384``
