@@ -102,6 +102,7 @@ def test_chunking_does_not_change_results(model):
 _MULTI = textwrap.dedent("""
     import sys, numpy as np, jax
     import gearjax
+    gearjax.enable_compilation_cache()  # the suite's cache: a second run compiles nothing
     from gearjax.dynamics import DTEModel
     from gearjax.stiffness.factory import build_stiffness
     from gearjax.sweep import sweep
