@@ -27,12 +27,14 @@ after :func:`gearjax.enable_compilation_cache`), in ``cache_dir("programs")``;
 from __future__ import annotations
 
 import ast
+import contextlib
 import dataclasses
 import functools
 import hashlib
 import importlib
 import json
 import os
+import threading
 from collections.abc import Callable
 from pathlib import Path
 
@@ -44,6 +46,9 @@ import numpy as np
 _folder: Path | None = None
 _loaded: dict[str, tuple | None] = {}  # key -> (program, results' layout); None: not storable
 _keys: dict[tuple, str | None] = {}  # a call's signature -> its key
+_ran: set[str] = set()  # keys whose first call is done
+_locks: dict[str, threading.Lock] = {}  # key -> the lock of its first call
+_locks_lock = threading.Lock()
 _TRACED_LIBRARIES = ("jax", "jaxlib", "equinox", "diffrax", "optimistix", "lineax", "interpax")
 _KNOWN = frozenset({"gearjax", "builtins", "numpy", *_TRACED_LIBRARIES})  # (argument types)
 
@@ -151,24 +156,44 @@ def stored_jit(fun: Callable) -> Callable:
         if found is None:
             return jitted(*args, **kwargs)
         key, leaves, committed = found
-        if key not in _loaded:
-            _loaded[key] = _load(key) or _export(fun, (args, kwargs), leaves, key)
-        if _loaded[key] is None:
-            return jitted(*args, **kwargs)
-        program, layout = _loaded[key]
-        try:
-            results = program(*leaves)
-            if not committed:
-                # a stored program's results are placed on its device for good ("committed"),
-                # where the plain jit's follow their uncommitted inputs (and may then meet
-                # arrays on other devices): give them back as the plain jit would
-                results = [jnp.asarray(np.asarray(r)) for r in results]
-            return _rebuild(layout, results)
-        except Exception:  # a stored program that does not fit this run: trace afresh
-            _loaded[key] = None
-            return jitted(*args, **kwargs)
+        if key in _ran and key in _loaded:
+            return _run(key, leaves, committed, jitted, args, kwargs)
+        # the first call of a key, one thread at a time: threads that need the same program
+        # (the torque study's LTCA beside the sweep's) wait for one export and one compile
+        with _first_call(key):
+            if key not in _loaded:
+                _loaded[key] = _load(key) or _export(fun, (args, kwargs), leaves, key)
+            results = _run(key, leaves, committed, jitted, args, kwargs)
+            _ran.add(key)
+        return results
 
     return call
+
+
+@contextlib.contextmanager
+def _first_call(key: str):
+    with _locks_lock:
+        lock = _locks.setdefault(key, threading.Lock())
+    with lock:
+        yield
+
+
+def _run(key, leaves, committed, jitted, args, kwargs):
+    """The stored program of ``key`` on ``leaves`` (the plain jit where there is none)."""
+    if _loaded[key] is None:
+        return jitted(*args, **kwargs)
+    program, layout = _loaded[key]
+    try:
+        results = program(*leaves)
+        if not committed:
+            # a stored program's results are placed on its device for good ("committed"),
+            # where the plain jit's follow their uncommitted inputs (and may then meet
+            # arrays on other devices): give them back as the plain jit would
+            results = [jnp.asarray(np.asarray(r)) for r in results]
+        return _rebuild(layout, results)
+    except Exception:  # a stored program that does not fit this run: trace afresh
+        _loaded[key] = None
+        return jitted(*args, **kwargs)
 
 
 def _path(key: str, suffix: str) -> Path:

@@ -28,6 +28,13 @@ def _total_stiffness(model, tau):
 _total_stiffness.__module__ = "gearjax.tests_stand_in"  # as if gearjax's own
 
 
+def _scaled(a, x):
+    return a * x
+
+
+_scaled.__module__ = "gearjax.tests_stand_in"
+
+
 def _same(a, b):
     assert jax.tree_util.tree_structure(a) == jax.tree_util.tree_structure(b)
     for x, y in zip(jax.tree_util.tree_leaves(a), jax.tree_util.tree_leaves(b), strict=True):
@@ -122,3 +129,36 @@ def test_a_damaged_store_is_traced_again(pair, store, monkeypatch):
     stored._loaded.clear()
     np.testing.assert_array_equal(np.asarray(_from_disk(monkeypatch,
                                                         lambda: evaluate(model, tau))), good)
+
+
+def test_threads_share_one_first_call(store, monkeypatch):
+    """Two threads that need the same new program at once (the torque study's LTCA beside the
+    sweep's) export it once, and both get its results."""
+    import threading
+    import time
+
+    exports = []
+    real = stored._export
+
+    def counted(*args):
+        exports.append(args[-1])
+        time.sleep(0.2)  # a slow export: the other thread arrives meanwhile
+        return real(*args)
+
+    monkeypatch.setattr(stored, "_export", counted)
+    fun = stored.stored_jit(_scaled)
+    barrier = threading.Barrier(2)
+    results = [None, None]
+
+    def work(i):
+        barrier.wait()
+        results[i] = fun(jnp.asarray(4.0), jnp.linspace(0.0, 1.0, 33))
+
+    threads = [threading.Thread(target=work, args=(i,)) for i in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert len(exports) == 1
+    _same(results[0], results[1])
+    np.testing.assert_array_equal(np.asarray(results[0]), 4.0 * np.linspace(0.0, 1.0, 33))
