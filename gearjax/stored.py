@@ -40,7 +40,6 @@ from pathlib import Path
 
 import equinox as eqx
 import jax
-import jax.numpy as jnp
 import numpy as np
 
 _folder: Path | None = None
@@ -189,7 +188,7 @@ def _run(key, leaves, committed, jitted, args, kwargs):
             # a stored program's results are placed on its device for good ("committed"),
             # where the plain jit's follow their uncommitted inputs (and may then meet
             # arrays on other devices): give them back as the plain jit would
-            results = [jnp.asarray(np.asarray(r)) for r in results]
+            results = [jax.device_put(np.asarray(r)) for r in results]
         return _rebuild(layout, results)
     except Exception:  # a stored program that does not fit this run: trace afresh
         _loaded[key] = None

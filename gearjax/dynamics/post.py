@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike
@@ -9,12 +10,19 @@ from jaxtyping import Array, ArrayLike
 from .model import DTEModel, Operating, friction_signs
 
 
+def _namespace(x):
+    """``jax.numpy`` for JAX arrays (traced ones included), NumPy for anything else: concrete
+    post-processing then runs no small XLA programs of its own."""
+    return jnp if isinstance(x, jax.Array) else np
+
+
 def dte_statistics(dte: ArrayLike) -> dict[str, Array]:
     """Peak-to-peak, mean and RMS about the mean of DTE samples over the last axis (m)."""
-    dte = jnp.asarray(dte)
+    xp = _namespace(dte)
+    dte = xp.asarray(dte)
     mean = dte.mean(-1)
     return {"ptp": dte.max(-1) - dte.min(-1), "mean": mean,
-            "rms": jnp.sqrt(jnp.mean((dte - mean[..., None]) ** 2, -1))}
+            "rms": xp.sqrt(xp.mean((dte - mean[..., None]) ** 2, -1))}
 
 
 def order_amplitudes(dte_cycle: ArrayLike, orders: int = 10) -> Array:
@@ -22,12 +30,13 @@ def order_amplitudes(dte_cycle: ArrayLike, orders: int = 10) -> Array:
 
     ``A_n = 2 |X_n| / M`` with ``X = FFT(delta)``: the amplitude of ``A_n cos(2 pi n tau + p)``.
     """
-    dte_cycle = jnp.asarray(dte_cycle)
+    xp = _namespace(dte_cycle)
+    dte_cycle = xp.asarray(dte_cycle)
     m = dte_cycle.shape[-1]
     if orders >= m // 2:
         raise ValueError(f"orders={orders} needs more than {2 * orders} samples per cycle")
-    spec = jnp.fft.rfft(dte_cycle, axis=-1)
-    return 2 * jnp.abs(spec[..., 1:orders + 1]) / m
+    spec = xp.fft.rfft(dte_cycle, axis=-1)
+    return 2 * xp.abs(spec[..., 1:orders + 1]) / m
 
 
 def spectrum(trace: ArrayLike, dt: float, window: str = "hann") -> tuple[np.ndarray, np.ndarray]:
