@@ -10,7 +10,6 @@ from __future__ import annotations
 import math
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 
 from .errors import GearInputError, GeometryError
@@ -100,8 +99,8 @@ def make_pair(
                                      "gives a tooth of no thickness")
         values["root_diameter"], values["cutter_tip_radius"] = _cutter(
             label, data, int(teeth), module, pressure_angle, thickness)
-        gears.append(Gear(teeth=int(teeth), tooth_thickness=jnp.asarray(thickness),
-                          **{k: jnp.asarray(v) for k, v in values.items()}))
+        gears.append(Gear(teeth=int(teeth), tooth_thickness=np.asarray(thickness, dtype=float),
+                          **{k: np.asarray(v, dtype=float) for k, v in values.items()}))
     if center_distance is None:
         center_distance = module * (gears[0].teeth + gears[1].teeth) / 2
     _positive("mesh.center_distance", center_distance)
@@ -109,11 +108,11 @@ def make_pair(
     if not 0 <= poisson_ratio < 0.5:
         raise GearInputError("material.poisson_ratio", poisson_ratio, "must lie in [0, 0.5)")
     pair = GearPair(
-        pinion=gears[0], gear=gears[1], module=jnp.asarray(float(module)),
-        pressure_angle=jnp.asarray(float(pressure_angle)),
-        center_distance=jnp.asarray(float(center_distance)),
-        youngs_modulus=jnp.asarray(float(youngs_modulus)),
-        poisson_ratio=jnp.asarray(float(poisson_ratio)), name=name,
+        pinion=gears[0], gear=gears[1], module=np.asarray(float(module)),
+        pressure_angle=np.asarray(float(pressure_angle)),
+        center_distance=np.asarray(float(center_distance)),
+        youngs_modulus=np.asarray(float(youngs_modulus)),
+        poisson_ratio=np.asarray(float(poisson_ratio)), name=name,
         tooth_elasticity=resolve_elasticity(tooth_elasticity, gears, module),
     )
     return pair.check()

@@ -8,9 +8,10 @@ at ``s_j(tau) = s_A + (mod(tau, 1) + j) p_b`` and is in contact while
 phase 0. At most :data:`MAX_PAIRS` pairs are ever in contact (``eps < 3``), so every phase
 function returns arrays with a trailing axis of that length, masked by :func:`in_contact`.
 
-All quantities are SI. Every function here is pure ``jax.numpy`` and works under ``jit``,
-``vmap`` and ``grad``; :meth:`GearPair.check` validates concrete design data
-(:mod:`gearjax.design` builds and checks a pair from design data).
+All quantities are SI. Every function here is written with :mod:`gearjax.xnp` (``jax.numpy``
+for JAX arrays, NumPy on concrete design data) and works under ``jit``, ``vmap`` and
+``grad``; :meth:`GearPair.check` validates concrete design data (:mod:`gearjax.design` builds
+and checks a pair from design data).
 """
 
 from __future__ import annotations
@@ -18,8 +19,9 @@ from __future__ import annotations
 import math
 
 import equinox as eqx
-import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike, Float
+
+from . import xnp
 
 MAX_PAIRS = 3
 """Largest number of tooth pairs in contact at once (contact ratio below 3)."""
@@ -27,7 +29,7 @@ MAX_PAIRS = 3
 
 def involute(alpha: ArrayLike) -> Array:
     """The involute function ``inv(alpha) = tan(alpha) - alpha``."""
-    return jnp.tan(alpha) - alpha
+    return xnp.tan(alpha) - alpha
 
 
 class Gear(eqx.Module):
@@ -85,7 +87,7 @@ class GearPair(eqx.Module):
     def base_radii(self) -> tuple[Array, Array]:
         """Base radii ``r_b = r cos(phi)`` (m)."""
         r1, r2 = self.reference_radii
-        c = jnp.cos(self.pressure_angle)
+        c = xnp.cos(self.pressure_angle)
         return r1 * c, r2 * c
 
     @property
@@ -99,19 +101,19 @@ class GearPair(eqx.Module):
     @property
     def base_pitch(self) -> Array:
         """Base pitch ``p_b = 2 pi r_b1 / z_1 = pi m cos(phi)`` (m)."""
-        return jnp.pi * self.module * jnp.cos(self.pressure_angle)
+        return xnp.pi * self.module * xnp.cos(self.pressure_angle)
 
     @property
     def operating_pressure_angle(self) -> Array:
         """``phi_w = acos((r_b1 + r_b2) / a)`` (rad); ``phi`` at the standard centre distance."""
         rb1, rb2 = self.base_radii
-        return jnp.arccos((rb1 + rb2) / self.center_distance)
+        return xnp.arccos((rb1 + rb2) / self.center_distance)
 
     @property
     def operating_pitch_radii(self) -> tuple[Array, Array]:
         """Operating pitch radii ``r_w = r_b / cos(phi_w)`` (m)."""
         rb1, rb2 = self.base_radii
-        c = jnp.cos(self.operating_pressure_angle)
+        c = xnp.cos(self.operating_pressure_angle)
         return rb1 / c, rb2 / c
 
     @property
@@ -123,27 +125,27 @@ class GearPair(eqx.Module):
     @property
     def line_of_action_length(self) -> Array:
         """``T1T2 = a sin(phi_w)`` (m)."""
-        return self.center_distance * jnp.sin(self.operating_pressure_angle)
+        return self.center_distance * xnp.sin(self.operating_pressure_angle)
 
     @property
     def s_A(self) -> Array:
         """Start of contact A, on the gear tip circle: ``T1T2 - sqrt(r_a2^2 - r_b2^2)`` (m)."""
         _, rb2 = self.base_radii
         _, ra2 = self.tip_radii
-        return self.line_of_action_length - jnp.sqrt(ra2**2 - rb2**2)
+        return self.line_of_action_length - xnp.sqrt(ra2**2 - rb2**2)
 
     @property
     def s_D(self) -> Array:
         """End of contact D, on the pinion tip circle: ``sqrt(r_a1^2 - r_b1^2)`` (m)."""
         rb1, _ = self.base_radii
         ra1, _ = self.tip_radii
-        return jnp.sqrt(ra1**2 - rb1**2)
+        return xnp.sqrt(ra1**2 - rb1**2)
 
     @property
     def s_P(self) -> Array:
         """Pitch point P: ``r_b1 tan(phi_w)`` (m)."""
         rb1, _ = self.base_radii
-        return rb1 * jnp.tan(self.operating_pressure_angle)
+        return rb1 * xnp.tan(self.operating_pressure_angle)
 
     @property
     def s_B(self) -> Array:
@@ -166,12 +168,12 @@ class GearPair(eqx.Module):
 
         For ``eps < 2`` this is the paper's ``t_b / t_c = AB / p_b = eps - 1`` (pair 0 at B).
         """
-        return jnp.mod(self.contact_ratio, 1.0)
+        return xnp.mod(self.contact_ratio, 1.0)
 
     @property
     def pitch_point_phase(self) -> Array:
         """Mesh phase at which some pair crosses P, ``mod(AP / p_b, 1)`` (``t_p / t_c``)."""
-        return jnp.mod(self.pitch_point_roll, 1.0)
+        return xnp.mod(self.pitch_point_roll, 1.0)
 
     @property
     def pitch_point_roll(self) -> Array:
@@ -188,7 +190,7 @@ class GearPair(eqx.Module):
 
     def transmitted_load(self, torque: ArrayLike) -> Array:
         """Static normal load along the LOA ``W = T_1 / r_b1`` (N) for pinion torque (N m)."""
-        return jnp.asarray(torque) / self.base_radii[0]
+        return xnp.asarray(torque) / self.base_radii[0]
 
     def mesh_period(self, speed: ArrayLike) -> Array:
         """Mesh period ``t_c = p_b / (Omega_1 r_b1) = 2 pi / (z_1 Omega_1)`` (s).
@@ -196,7 +198,7 @@ class GearPair(eqx.Module):
         Args:
             speed: pinion speed ``Omega_1`` (rad/s).
         """
-        return 2 * jnp.pi / (self.pinion.teeth * jnp.asarray(speed))
+        return 2 * xnp.pi / (self.pinion.teeth * xnp.asarray(speed))
 
     def mesh_frequency(self, speed: ArrayLike) -> Array:
         """Mesh frequency ``z_1 Omega_1 / (2 pi)`` (Hz) for pinion speed (rad/s)."""
@@ -205,7 +207,7 @@ class GearPair(eqx.Module):
     # --- friction geometry ---------------------------------------------------------------------
     def moment_arms(self, s: ArrayLike) -> tuple[Array, Array]:
         """Friction moment arms ``x_1 = s`` (pinion) and ``x_2 = T1T2 - s`` (gear) (m)."""
-        s = jnp.asarray(s)
+        s = xnp.asarray(s)
         return s, self.line_of_action_length - s
 
     def beta(self, s: ArrayLike) -> Array:
@@ -222,9 +224,9 @@ class GearPair(eqx.Module):
     # --- radii of a contact point ---------------------------------------------------------
     def contact_radii(self, s: ArrayLike) -> tuple[Array, Array]:
         """Radius of the contact point at ``s`` on the pinion and on the gear (m)."""
-        s = jnp.asarray(s)
+        s = xnp.asarray(s)
         rb1, rb2 = self.base_radii
-        return jnp.sqrt(rb1**2 + s**2), jnp.sqrt(rb2**2 + (self.line_of_action_length - s) ** 2)
+        return xnp.sqrt(rb1**2 + s**2), xnp.sqrt(rb2**2 + (self.line_of_action_length - s) ** 2)
 
     def check(self) -> GearPair:
         """Validate concrete design data; return ``self`` or raise :class:`GeometryError`."""
@@ -239,8 +241,8 @@ class GearPair(eqx.Module):
 
 def pair_roll(tau: ArrayLike) -> Float[Array, "... 3"]:
     """Mesh cycles since each pair entered at A: ``u_j = mod(tau, 1) + j``, ``j = 0, 1, 2``."""
-    tau = jnp.asarray(tau)
-    return jnp.mod(tau, 1.0)[..., None] + jnp.arange(MAX_PAIRS, dtype=tau.dtype)
+    tau = xnp.asarray(tau)
+    return xnp.mod(tau, 1.0)[..., None] + xnp.arange(MAX_PAIRS, dtype=tau.dtype)
 
 
 def in_contact(pair: GearPair, tau: ArrayLike) -> Float[Array, "... 3"]:
@@ -256,7 +258,7 @@ def pair_positions(pair: GearPair, tau: ArrayLike) -> Float[Array, "... 3"]:
 
 def friction_sign(pair: GearPair, tau: ArrayLike) -> Float[Array, "... 3"]:
     """``sigma_j = sgn(s_P - s_j)``: +1 in approach (before P), -1 in recess."""
-    return jnp.sign(pair.pitch_point_roll - pair_roll(tau))
+    return xnp.sign(pair.pitch_point_roll - pair_roll(tau))
 
 
 def n_pairs(pair: GearPair) -> int:
@@ -272,7 +274,7 @@ def tooth_thickness_at(pair: GearPair, which: int, radius: float) -> float:
     g = (pair.pinion, pair.gear)[which]
     r_ref = pair.reference_radii[which]
     r_b = pair.base_radii[which]
-    alpha = jnp.arccos(r_b / radius)
+    alpha = xnp.arccos(r_b / radius)
     return 2 * radius * (g.tooth_thickness / (2 * r_ref) + involute(pair.pressure_angle)
                          - involute(alpha))
 
@@ -280,7 +282,7 @@ def tooth_thickness_at(pair: GearPair, which: int, radius: float) -> float:
 def backlash(pair: GearPair) -> Array:
     """Circular backlash on the operating pitch circle (m); negative: the teeth cannot fit."""
     rw1, rw2 = pair.operating_pitch_radii
-    pitch = 2 * jnp.pi * rw1 / pair.pinion.teeth
+    pitch = 2 * xnp.pi * rw1 / pair.pinion.teeth
     return pitch - tooth_thickness_at(pair, 0, rw1) - tooth_thickness_at(pair, 1, rw2)
 
 

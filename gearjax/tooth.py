@@ -39,9 +39,9 @@ from __future__ import annotations
 
 import equinox as eqx
 import jax
-import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike, Float
 
+from . import xnp
 from .geometry import GearPair, involute
 
 CUTTER_ADDENDUM = 1.25
@@ -72,7 +72,7 @@ class ToothShape(eqx.Module):
 
 def generating_shift(module, pressure_angle, tooth_thickness) -> Array:
     """``x m`` of the rack that cuts a reference tooth thickness ``s`` (m)."""
-    return (tooth_thickness - jnp.pi * module / 2) / (2 * jnp.tan(pressure_angle))
+    return (tooth_thickness - xnp.pi * module / 2) / (2 * xnp.tan(pressure_angle))
 
 
 def tooth_shapes(pair: GearPair) -> tuple[ToothShape, ToothShape]:
@@ -94,7 +94,7 @@ def tooth_shapes(pair: GearPair) -> tuple[ToothShape, ToothShape]:
 def tip_centre(tooth: ToothShape) -> tuple[Array, Array]:
     """``(X_c, y_c)``: the cutter tip circle's centre at ``phi = 0`` (m)."""
     m, a, rho = tooth.module, tooth.pressure_angle, tooth.cutter_tip_radius
-    x_c = jnp.pi * m / 4 + (tooth.cutter_addendum - rho) * jnp.tan(a) + rho / jnp.cos(a)
+    x_c = xnp.pi * m / 4 + (tooth.cutter_addendum - rho) * xnp.tan(a) + rho / xnp.cos(a)
     return x_c, tooth.root_radius + rho
 
 
@@ -107,26 +107,26 @@ def fillet_range(tooth: ToothShape) -> tuple[Array, Array]:
     """Gear rotations ``phi`` at the fillet's root point and at its form point."""
     x_c, y_c = tip_centre(tooth)
     r = tooth.pitch_radius
-    return x_c / r, (x_c + (r - y_c) / jnp.tan(tooth.pressure_angle)) / r
+    return x_c / r, (x_c + (r - y_c) / xnp.tan(tooth.pressure_angle)) / r
 
 
 def fillet_point(tooth: ToothShape, phi: ArrayLike) -> tuple[Array, Array]:
     """Half thickness ``x`` and height ``y`` (gear frame) of the fillet point cut at ``phi``."""
-    phi = jnp.asarray(phi)
+    phi = xnp.asarray(phi)
     x_c, y_c = tip_centre(tooth)
     r, rho = tooth.pitch_radius, tooth.cutter_tip_radius
     cx, cy = x_c - r * phi, y_c
     dx, dy = cx, cy - r  # C - I
-    norm = jnp.hypot(dx, dy)
+    norm = xnp.hypot(dx, dy)
     fx, fy = cx + rho * dx / norm, cy + rho * dy / norm
-    c, s = jnp.cos(phi), jnp.sin(phi)
+    c, s = xnp.cos(phi), xnp.sin(phi)
     return fx * c + fy * s, -fx * s + fy * c
 
 
 def fillet_slope(tooth: ToothShape, phi: ArrayLike) -> tuple[Array, Array]:
     """``(dx/dphi, dy/dphi)`` along the fillet (forward-mode derivative of the point)."""
-    phi = jnp.asarray(phi)
-    _, tangents = jax.jvp(lambda p: fillet_point(tooth, p), (phi,), (jnp.ones_like(phi),))
+    phi = xnp.asarray(phi)
+    _, tangents = jax.jvp(lambda p: fillet_point(tooth, p), (phi,), (xnp.ones_like(phi),))
     return tangents
 
 
@@ -134,13 +134,13 @@ def form_roll(tooth: ToothShape) -> Array:
     """Roll length from the base-circle tangent point to the form point (m); negative when the
     cutter undercuts."""
     a = tooth.pressure_angle
-    depth = tooth.cutter_addendum - tooth.shift - tooth.cutter_tip_radius * (1 - jnp.sin(a))
-    return tooth.pitch_radius * jnp.sin(a) - depth / jnp.sin(a)
+    depth = tooth.cutter_addendum - tooth.shift - tooth.cutter_tip_radius * (1 - xnp.sin(a))
+    return tooth.pitch_radius * xnp.sin(a) - depth / xnp.sin(a)
 
 
 def form_radius(tooth: ToothShape) -> Array:
     """Radius of the form circle, where the fillet joins the involute (m)."""
-    return jnp.hypot(tooth.base_radius, jnp.maximum(form_roll(tooth), 0.0))
+    return xnp.hypot(tooth.base_radius, xnp.maximum(form_roll(tooth), 0.0))
 
 
 def undercut(tooth: ToothShape) -> Array:

@@ -201,3 +201,39 @@ def test_json_cli_keys(capsys):
                 "effective_mass_kg"):
         assert key in out
     assert out["contact_ratio"] == pytest.approx(1.433, abs=5e-4)
+
+
+def test_concrete_geometry_in_numpy_traced_geometry_in_jax(nasa):
+    """A made pair holds NumPy leaves, so its geometry runs in NumPy (no XLA program per
+    operation); traced, the same code gives JAX arrays, equal to rounding, and gradients."""
+    from gearjax.design import check_pair
+    from gearjax.tooth import form_radius, tooth_shapes
+
+    quantities = {
+        "s_A": lambda p: p.s_A, "s_D": lambda p: p.s_D, "contact_ratio": lambda p: p.contact_ratio,
+        "base_radius": lambda p: p.base_radii[0], "form_radius": lambda p: form_radius(
+            tooth_shapes(p)[1]), "mesh_period": lambda p: p.mesh_period(300.0)}
+    assert all(isinstance(leaf, np.ndarray) for leaf in jax.tree_util.tree_leaves(nasa))
+    for name, f in quantities.items():
+        concrete = f(nasa)
+        assert not isinstance(concrete, jax.Array), name
+        traced = jax.jit(f)(nasa)
+        assert isinstance(traced, jax.Array), name
+        assert float(traced) == pytest.approx(float(concrete), rel=4e-16, abs=0), name
+    import logging
+
+    with jax.log_compiles():  # the checks compile nothing
+        records = []
+        handler = logging.Handler()
+        handler.emit = records.append
+        logging.getLogger("jax").addHandler(handler)
+        try:
+            check_pair(nasa)
+        finally:
+            logging.getLogger("jax").removeHandler(handler)
+    assert not [r for r in records if "Compiling" in r.getMessage()]
+    import equinox as eqx
+
+    grad = jax.grad(lambda m: eqx.tree_at(lambda p: p.module, nasa, m).s_D)(
+        jnp.asarray(float(nasa.module)))
+    assert np.isfinite(float(grad)) and float(grad) != 0

@@ -1,0 +1,47 @@
+"""``jax.numpy`` where an argument is a JAX array (traced ones included), NumPy otherwise.
+
+The geometry (:mod:`gearjax.geometry`, :mod:`gearjax.tooth`) is written once with these
+functions. On concrete design data (a pair made by :func:`gearjax.make_pair` holds NumPy
+leaves) it then runs in NumPy, without compiling and loading a small XLA program for every
+operation of the checks and the summary (about 20 of them, 0.25 s of every command with a
+warm cache, 0.8 s with a cold one); under ``jit``, ``vmap`` and ``grad`` its inputs are JAX
+arrays, and it is traced as before. The two agree to rounding (a few ulp).
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+pi = np.pi
+
+
+def _uses_jax(args, kwargs) -> bool:
+    return any(isinstance(leaf, jax.Array)
+               for leaf in jax.tree_util.tree_leaves((args, kwargs)))
+
+
+def _either(name: str):
+    in_jax, in_numpy = getattr(jnp, name), getattr(np, name)
+
+    def function(*args, **kwargs):
+        return (in_jax if _uses_jax(args, kwargs) else in_numpy)(*args, **kwargs)
+
+    function.__name__ = function.__qualname__ = name
+    function.__doc__ = f"``jax.numpy.{name}`` for JAX arrays, ``numpy.{name}`` otherwise."
+    return function
+
+
+arange = _either("arange")
+arccos = _either("arccos")
+asarray = _either("asarray")
+cos = _either("cos")
+hypot = _either("hypot")
+maximum = _either("maximum")
+mod = _either("mod")
+ones_like = _either("ones_like")
+sign = _either("sign")
+sin = _either("sin")
+sqrt = _either("sqrt")
+tan = _either("tan")
