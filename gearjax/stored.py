@@ -27,7 +27,6 @@ after :func:`gearjax.enable_compilation_cache`), in ``cache_dir("programs")``;
 from __future__ import annotations
 
 import ast
-import contextlib
 import dataclasses
 import functools
 import hashlib
@@ -44,8 +43,8 @@ import numpy as np
 
 _folder: Path | None = None
 _loaded: dict[str, tuple | None] = {}  # key -> (program, results' layout); None: not storable
+# (a key is here once its first call is done)
 _keys: dict[tuple, str | None] = {}  # a call's signature -> its key
-_ran: set[str] = set()  # keys whose first call is done
 _locks: dict[str, threading.Lock] = {}  # key -> the lock of its first call
 _locks_lock = threading.Lock()
 _TRACED_LIBRARIES = ("jax", "jaxlib", "equinox", "diffrax", "optimistix", "lineax", "interpax")
@@ -155,33 +154,32 @@ def stored_jit(fun: Callable) -> Callable:
         if found is None:
             return jitted(*args, **kwargs)
         key, leaves, committed = found
-        if key in _ran and key in _loaded:
-            return _run(key, leaves, committed, jitted, args, kwargs)
-        # the first call of a key, one thread at a time: threads that need the same program
-        # (the torque study's LTCA beside the sweep's) wait for one export and one compile
-        with _first_call(key):
-            if key not in _loaded:
-                _loaded[key] = _load(key) or _export(fun, (args, kwargs), leaves, key)
-            results = _run(key, leaves, committed, jitted, args, kwargs)
-            _ran.add(key)
+        if key not in _loaded:
+            # the first call of a key, one thread at a time: threads that need the same
+            # program (the torque study's LTCA beside the sweep's) wait for one export and one
+            # compile, and find it in _loaded once that first call is done
+            with _first_call_lock(key):
+                if key not in _loaded:
+                    entry = _load(key) or _export(fun, (args, kwargs), leaves, key)
+                    results, _loaded[key] = _run(entry, leaves, committed, jitted, args, kwargs)
+                    return results
+        results, _loaded[key] = _run(_loaded[key], leaves, committed, jitted, args, kwargs)
         return results
 
     return call
 
 
-@contextlib.contextmanager
-def _first_call(key: str):
+def _first_call_lock(key: str) -> threading.Lock:
     with _locks_lock:
-        lock = _locks.setdefault(key, threading.Lock())
-    with lock:
-        yield
+        return _locks.setdefault(key, threading.Lock())
 
 
-def _run(key, leaves, committed, jitted, args, kwargs):
-    """The stored program of ``key`` on ``leaves`` (the plain jit where there is none)."""
-    if _loaded[key] is None:
-        return jitted(*args, **kwargs)
-    program, layout = _loaded[key]
+def _run(entry, leaves, committed, jitted, args, kwargs):
+    """The results of the stored program ``entry`` on ``leaves``, and the entry to keep: the
+    plain jit's results and None where there is no program or it does not fit this run."""
+    if entry is None:
+        return jitted(*args, **kwargs), None
+    program, layout = entry
     try:
         results = program(*leaves)
         if not committed:
@@ -189,10 +187,9 @@ def _run(key, leaves, committed, jitted, args, kwargs):
             # where the plain jit's follow their uncommitted inputs (and may then meet
             # arrays on other devices): give them back as the plain jit would
             results = [jax.device_put(np.asarray(r)) for r in results]
-        return _rebuild(layout, results)
+        return _rebuild(layout, results), entry
     except Exception:  # a stored program that does not fit this run: trace afresh
-        _loaded[key] = None
-        return jitted(*args, **kwargs)
+        return jitted(*args, **kwargs), None
 
 
 def _path(key: str, suffix: str) -> Path:

@@ -17,16 +17,16 @@ import numpy as np
 pi = np.pi
 
 
-def _uses_jax(args, kwargs) -> bool:
-    return any(isinstance(leaf, jax.Array)
-               for leaf in jax.tree_util.tree_leaves((args, kwargs)))
+def namespace(*args, **kwargs):
+    """``jax.numpy`` where any argument (in any container) is a JAX array, else ``numpy``."""
+    jax_in = any(isinstance(leaf, jax.Array)
+                 for leaf in jax.tree_util.tree_leaves((args, kwargs)))
+    return jnp if jax_in else np
 
 
 def _either(name: str):
-    in_jax, in_numpy = getattr(jnp, name), getattr(np, name)
-
     def function(*args, **kwargs):
-        return (in_jax if _uses_jax(args, kwargs) else in_numpy)(*args, **kwargs)
+        return getattr(namespace(*args, **kwargs), name)(*args, **kwargs)
 
     function.__name__ = function.__qualname__ = name
     function.__doc__ = f"``jax.numpy.{name}`` for JAX arrays, ``numpy.{name}`` otherwise."

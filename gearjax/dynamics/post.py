@@ -2,23 +2,17 @@
 
 from __future__ import annotations
 
-import jax
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike
 
+from ..xnp import namespace
 from .model import DTEModel, Operating, friction_signs
-
-
-def _namespace(x):
-    """``jax.numpy`` for JAX arrays (traced ones included), NumPy for anything else: concrete
-    post-processing then runs no small XLA programs of its own."""
-    return jnp if isinstance(x, jax.Array) else np
 
 
 def dte_statistics(dte: ArrayLike) -> dict[str, Array]:
     """Peak-to-peak, mean and RMS about the mean of DTE samples over the last axis (m)."""
-    xp = _namespace(dte)
+    xp = namespace(dte)  # NumPy for concrete samples: no small XLA programs
     dte = xp.asarray(dte)
     mean = dte.mean(-1)
     return {"ptp": dte.max(-1) - dte.min(-1), "mean": mean,
@@ -30,7 +24,7 @@ def order_amplitudes(dte_cycle: ArrayLike, orders: int = 10) -> Array:
 
     ``A_n = 2 |X_n| / M`` with ``X = FFT(delta)``: the amplitude of ``A_n cos(2 pi n tau + p)``.
     """
-    xp = _namespace(dte_cycle)
+    xp = namespace(dte_cycle)
     dte_cycle = xp.asarray(dte_cycle)
     m = dte_cycle.shape[-1]
     if orders >= m // 2:
