@@ -238,7 +238,7 @@ class _Problem(eqx.Module):
                                                      strict=True)])
 
 
-@stored_jit
+@stored_jit(label="the fitted model's cycles")
 def _cycles(problem, p):
     return problem.cycles(p)
 

@@ -142,7 +142,8 @@ class _RunupProblem(eqx.Module):
         return jnp.log(amp) - self.log_amp
 
 
-_amplitudes_jit = stored_jit(lambda problem, p: problem.amplitudes(p))
+_amplitudes_jit = stored_jit(lambda problem, p: problem.amplitudes(p),
+                             label="the run-up fit's order amplitudes")
 
 
 

@@ -101,7 +101,7 @@ def _lm_residuals(problem, nf: int, nt: int):
     return twice
 
 
-@stored_jit
+@stored_jit(label="the Levenberg-Marquardt fit")
 def _lm_iterations(problem, state, until, nf: int, nt: int, rtol, atol):
     """Levenberg-Marquardt iterations from ``state = (v, r, jac_u, lambda, k, done)`` until
     ``k`` reaches ``until`` or it stops (:func:`_levenberg_marquardt`)."""
@@ -184,7 +184,7 @@ def _per_residual_loss(r, loss: str):
     return 0.5 * r**2
 
 
-@stored_jit
+@stored_jit(label="the optax fit")
 def _optax_minimise(problem, y0, loss: str, optimizer: str, max_steps: int, gtol: float):
     """Minimise ``sum loss(residuals)`` with optax from ``y0 = (theta, phases, offsets)``.
 
@@ -225,7 +225,7 @@ def _optax_minimise(problem, y0, loss: str, optimizer: str, max_steps: int, gtol
     return (theta, phases, offsets * problem.scale_d), steps, g
 
 
-@stored_jit
+@stored_jit(label="the fit's Jacobian")
 def _jacobian(problem, p, phases, offsets):
     """Residuals and their Jacobian in the physical fitted parameters and the nuisances."""
     n_fit, n_tr = len(problem.fit_idx), len(problem.times)

@@ -22,11 +22,19 @@ programs are bit-for-bit the traced ones (``tests/test_stored.py``).
 The store is on where the compilation cache is on (the CLI, unless ``--no-cache``; a script
 after :func:`gearjax.enable_compilation_cache`), in ``cache_dir("programs")``;
 ``gearjax cache clear`` empties it.
+
+A first call that traces and compiles (nothing stored for it yet, or no store) and takes
+longer than :data:`NOTICE_AFTER` seconds is announced through :func:`set_notice`'s callback:
+``compiling the nonlinear sweep's speed scan ...`` when it passes that time, and how long it
+took when it is done. The CLI prints these on stderr, so that a progress bar does not sit at
+0 % without a word while the first chunk compiles. A program loaded from the store is not
+announced (its XLA program comes from the compilation cache).
 """
 
 from __future__ import annotations
 
 import ast
+import contextlib
 import dataclasses
 import functools
 import hashlib
@@ -34,6 +42,7 @@ import importlib
 import json
 import os
 import threading
+import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -47,6 +56,12 @@ _loaded: dict[str, tuple | None] = {}  # key -> (program, results' layout); None
 _keys: dict[tuple, str | None] = {}  # a call's signature -> its key
 _locks: dict[str, threading.Lock] = {}  # key -> the lock of its first call
 _locks_lock = threading.Lock()
+_notice: Callable[[str], None] | None = None
+
+NOTICE_AFTER = float(os.environ.get("GEARJAX_COMPILE_NOTICE_AFTER", "1.0"))
+"""Seconds a first call may trace and compile before it is announced (the environment
+variable ``GEARJAX_COMPILE_NOTICE_AFTER`` sets it; 0 announces every one)."""
+
 _TRACED_LIBRARIES = ("jax", "jaxlib", "equinox", "diffrax", "optimistix", "lineax", "interpax")
 _KNOWN = frozenset({"gearjax", "builtins", "numpy", *_TRACED_LIBRARIES})  # (argument types)
 
@@ -55,6 +70,42 @@ def enable(folder: str | os.PathLike | None) -> None:
     """Keep programs in ``folder`` (None: keep none)."""
     global _folder
     _folder = None if folder is None else Path(folder)
+
+
+def set_notice(callback: Callable[[str], None] | None) -> None:
+    """Announce slow first calls (tracing and compiling) to ``callback(text)``; None: not at
+    all (the default). The callback may be called from a timer thread."""
+    global _notice
+    _notice = callback
+
+
+class _Announced:
+    """``with _Announced(label): ...`` tells :data:`_notice` about the block once it has run
+    for :data:`NOTICE_AFTER` seconds, and again when it ends."""
+
+    def __init__(self, label: str):
+        self.label, self.shown = label, False
+
+    def _show(self):
+        self.shown = True
+        self.callback(f"compiling {self.label} (first use of these settings and shapes) ...")
+
+    def __enter__(self):
+        self.callback = _notice
+        if self.callback is not None:
+            self.start = time.monotonic()
+            self.timer = threading.Timer(NOTICE_AFTER, self._show)
+            self.timer.daemon = True
+            self.timer.start()
+        return self
+
+    def __exit__(self, *exc):
+        if self.callback is None:
+            return
+        self.timer.cancel()
+        self.timer.join()
+        if self.shown and exc[0] is None:
+            self.callback(f"compiled {self.label} in {time.monotonic() - self.start:.1f} s")
 
 
 @functools.cache
@@ -135,20 +186,25 @@ def _key_text(name, treedef, static_def, static_leaves, leaves) -> str | None:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
-def stored_jit(fun: Callable) -> Callable:
+def stored_jit(fun: Callable | None = None, *, label: str | None = None) -> Callable:
     """``equinox.filter_jit(fun)`` whose traced program is kept between runs (module
     docstring). Array arguments are the program's inputs; everything else is static. The
     results may be arrays, Python numbers, tuples, lists, dicts and equinox modules. ``fun``
-    must be a function of gearjax's own (elsewhere this is plain ``filter_jit``)."""
+    must be a function of gearjax's own (elsewhere this is plain ``filter_jit``). ``label``
+    names the program in the compile notices (default: the function's name);
+    ``@stored_jit(label=...)`` decorates with one."""
+    if fun is None:
+        return functools.partial(stored_jit, label=label)
     jitted = eqx.filter_jit(fun)
     code = getattr(fun, "__code__", None)
     if code is None or not getattr(fun, "__module__", "").startswith("gearjax."):
         return jitted  # only gearjax's own functions: their code is in the key
     name = f"{fun.__module__}.{fun.__qualname__}:{code.co_firstlineno}"  # (lambdas apart)
+    label = label or fun.__name__.strip("_").replace("_", " ")
 
     @functools.wraps(fun)
     def call(*args, **kwargs):
-        if _folder is None:
+        if _folder is None and _notice is None:
             return jitted(*args, **kwargs)
         found = _key(name, (args, kwargs))
         if found is None:
@@ -160,8 +216,12 @@ def stored_jit(fun: Callable) -> Callable:
             # compile, and find it in _loaded once that first call is done
             with _first_call_lock(key):
                 if key not in _loaded:
-                    entry = _load(key) or _export(fun, (args, kwargs), leaves, key)
-                    results, _loaded[key] = _run(entry, leaves, committed, jitted, args, kwargs)
+                    entry = _load(key) if _folder is not None else None
+                    with _Announced(label) if entry is None else contextlib.nullcontext():
+                        if entry is None and _folder is not None:
+                            entry = _export(fun, (args, kwargs), leaves, key)
+                        results, _loaded[key] = _run(entry, leaves, committed, jitted, args,
+                                                     kwargs)
                     return results
         results, _loaded[key] = _run(_loaded[key], leaves, committed, jitted, args, kwargs)
         return results

@@ -35,7 +35,7 @@ from .stiffness.factory import class_name, model_name, unwrap
 from .stored import stored_jit
 
 
-@stored_jit
+@stored_jit(label="the linear sweep's steady states")
 def _batch(model: DTEModel, coef, loss, speed, torque, mu, zeta, orders: int):
     def one(s, t, m, z):
         op = Operating(s, t, m, z)
@@ -56,7 +56,7 @@ def _batch(model: DTEModel, coef, loss, speed, torque, mu, zeta, orders: int):
     }
 
 
-_loss_jit = stored_jit(loss_coefficients)
+_loss_jit = stored_jit(loss_coefficients, label="the friction loss coefficients")
 
 
 def grid_values(speed_rpm, mu, damping_ratio, torque):

@@ -42,7 +42,7 @@ def _spectrum_lines(xi, n_cycles: int, z1: int, z2: int, orders: int):
     return mesh, shaft[0], shaft[1], side[0], side[1]
 
 
-@stored_jit
+@stored_jit(label="the hunting-period sweep")
 def _batch(model, coef, errors, speed, torque, mu, zeta, orders: int):
     def one(s, t, m, z):
         op = Operating(s, t, m, z)

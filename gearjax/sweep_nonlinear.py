@@ -64,7 +64,7 @@ _JUMP = 0.3  # a shot orbit further than this (relative) from the previous one i
 CHUNK = 50  # speeds per compiled call (progress granularity)
 
 
-@stored_jit
+@stored_jit(label="the linear states of the nonlinear sweep")
 def _linear_states(model: DTEModel, coef, speed, torque, mu, zeta):
     """Normalised linear steady states (x0, samples, multipliers, stable) of a batch."""
     ss = jax.vmap(lambda s, t, m, z: steady_state(model, Operating(s, t, m, z), coef))(
@@ -203,7 +203,7 @@ def _lines(model: NonlinearModel, coef_grid, data_out, carry, inputs, settle_cyc
                          out_specs=line, check_vma=False)(shared, carry, inputs)
 
 
-_lines_jit = stored_jit(_lines)
+_lines_jit = stored_jit(_lines, label="the nonlinear sweep's speed scan")
 
 
 def nonlinear_sweep(

@@ -21,7 +21,7 @@ from .dynamics.post import order_amplitudes
 from .stored import stored_jit
 
 
-@stored_jit
+@stored_jit(label="the six-DOF sweep's steady states")
 def _batch_jit(model, coef, speed, torque, mu, zeta, orders: int):
     op = Operating(speed, torque, mu, zeta)
     ss = six_dof.steady_state(model, op, coef)

@@ -126,10 +126,12 @@ def test_unstable_cli_reports_and_fails(tmp_path):
 
 def test_second_run_compiles_nothing(tmp_path):
     """With the compilation cache on (the CLI's default), a second run of a command loads
-    every XLA program it needs from the cache and compiles none."""
+    every XLA program it needs from the cache and compiles none; the first run says what it
+    is compiling."""
     import os
 
-    env = {**os.environ, "GEARJAX_CACHE_DIR": str(tmp_path / "cache"), "JAX_LOG_COMPILES": "1"}
+    env = {**os.environ, "GEARJAX_CACHE_DIR": str(tmp_path / "cache"), "JAX_LOG_COMPILES": "1",
+           "GEARJAX_COMPILE_NOTICE_AFTER": "0.5"}
     args = [sys.executable, "-m", "gearjax.cli", "stiffness", "--preset", "nasa-art", "--model",
             "ltca", "--samples-per-cycle", "64", "--out", str(tmp_path / "k.csv")]
     runs = [subprocess.run(args, capture_output=True, text=True, env=env, cwd=tmp_path)
@@ -140,6 +142,26 @@ def test_second_run_compiles_nothing(tmp_path):
     hits = [r.stderr.count("Persistent compilation cache hit") for r in runs]
     assert finished[0] > 10 and hits[0] < finished[0]  # the first run compiled
     assert hits[1] == finished[1] == finished[0]  # the second loaded all, compiled none
+    # the first run's slow compiles were announced (the LTCA's takes seconds), the second's not
+    assert "gearjax: compiling the stiffness model (first use" in runs[0].stderr
+    assert "gearjax: compiled the stiffness model in " in runs[0].stderr
+    assert "gearjax: compil" not in runs[1].stderr
+
+
+def test_human_summary_formats_every_value(capsys):
+    from gearjax.cli.common import print_summary
+
+    print_summary({"dte_ptp_m": 9.995812345e-06, "backlash_m": -0.0, "stable": True,
+                   "order_amplitude_m": {"1": 2.7506259636725063e-06, "2": 4.1e-07},
+                   "floquet_multipliers_abs": [0.183021, 0.183021]}, as_json=False)
+    lines = capsys.readouterr().out.splitlines()
+    assert lines == ["dte_ptp_m                9.9958e-06",
+                     "backlash_m               0",
+                     "stable                   True",
+                     "order_amplitude_m        1: 2.7506e-06, 2: 4.1e-07",
+                     "floquet_multipliers_abs  [0.18302, 0.18302]"]
+    print_summary({"a": 1.0}, as_json=True)
+    assert capsys.readouterr().out.endswith("}\n")
 
 
 def test_cache_clear_empties_both_caches(tmp_path, monkeypatch, capsys):

@@ -35,6 +35,16 @@ def _scaled(a, x):
 _scaled.__module__ = "gearjax.tests_stand_in"
 
 
+def _slowly_traced(a, x):
+    import time
+
+    time.sleep(0.3)  # while tracing
+    return a * x
+
+
+_slowly_traced.__module__ = "gearjax.tests_stand_in"
+
+
 def _same(a, b):
     assert jax.tree_util.tree_structure(a) == jax.tree_util.tree_structure(b)
     for x, y in zip(jax.tree_util.tree_leaves(a), jax.tree_util.tree_leaves(b), strict=True):
@@ -162,3 +172,37 @@ def test_threads_share_one_first_call(store, monkeypatch):
     assert len(exports) == 1
     _same(results[0], results[1])
     np.testing.assert_array_equal(np.asarray(results[0]), 4.0 * np.linspace(0.0, 1.0, 33))
+
+
+def test_a_slow_first_compile_is_announced(store, monkeypatch):
+    """A first call that traces and compiles for longer than ``NOTICE_AFTER`` is announced when
+    it passes that time and when it ends; a later call, and a program loaded from the store,
+    are not; with the store off (``--no-cache``) a slow first compile is still announced."""
+    import time
+
+    notices = []
+    real = stored._export
+
+    def slow(*args):
+        time.sleep(0.3)
+        return real(*args)
+
+    monkeypatch.setattr(stored, "_export", slow)
+    monkeypatch.setattr(stored, "NOTICE_AFTER", 0.1)
+    monkeypatch.setattr(stored, "_notice", None)
+    stored.set_notice(notices.append)
+    fun = stored.stored_jit(_scaled, label="the test program")
+    x = jnp.linspace(0.0, 1.0, 17)
+    np.testing.assert_array_equal(np.asarray(fun(jnp.asarray(2.0), x)), 2.0 * np.asarray(x))
+    assert len(notices) == 2
+    assert notices[0] == "compiling the test program (first use of these settings and shapes) ..."
+    assert notices[1].startswith("compiled the test program in ") and notices[1].endswith(" s")
+    fun(jnp.asarray(3.0), x)  # the same program: no notice
+    _from_disk(monkeypatch, lambda: fun(jnp.asarray(2.0), x))  # loaded: no notice
+    assert len(notices) == 2
+    monkeypatch.setattr(stored, "_folder", None)
+    monkeypatch.setattr(stored, "_loaded", {})
+    stored.stored_jit(_slowly_traced, label="another")(jnp.asarray(2.0), jnp.ones(5))
+    assert notices[2:] == ["compiling another (first use of these settings and shapes) ...",
+                           notices[3]] and notices[3].startswith("compiled another in ")
+    stored.set_notice(None)

@@ -8,6 +8,10 @@ The CLI only parses, calls the library and writes files. Exit status and stderr:
 * 3: the solve failed or the point is unstable (no steady state), or a fit did not converge;
 * 130: interrupted (Ctrl-C): one line.
 
+A program that compiles for more than a second on its first use is announced on stderr
+(``gearjax: compiling the nonlinear sweep's speed scan ...``, then how long it took), above the
+progress bar where there is one; ``sweep --quiet`` leaves these out with the bar.
+
 No traceback in any of these cases, and no partial output file: every file is written to a
 temporary name and renamed when complete (:mod:`gearjax.writing`).
 """
@@ -17,6 +21,7 @@ from __future__ import annotations
 import os
 import sys
 
+from .. import stored
 from ..errors import GearInputError, OutputError, SolverError, UnstableError
 from . import cache, fit, geometry, simulate, stiffness, sweep
 from .cache import cache_folder as cache_folder
@@ -73,6 +78,13 @@ def use_cpu_cores() -> None:
         pass
 
 
+def _notice(text: str) -> None:
+    """A stage message on stderr, above a progress bar if one is shown."""
+    from tqdm import tqdm
+
+    tqdm.write(f"gearjax: {text}", file=sys.stderr)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run one command; returns the exit status (see the module docstring)."""
     use_cpu_cores()
@@ -83,6 +95,7 @@ def main(argv: list[str] | None = None) -> int:
             parser.commands[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
         if not getattr(args, "no_cache", False) and args.command != "cache":
             cache.enable_compilation_cache()
+        stored.set_notice(None if getattr(args, "quiet", False) else _notice)
         args.func(args)
     except GearInputError as err:
         print(f"gearjax: error: {_message(err)}", file=sys.stderr)
@@ -99,6 +112,8 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:  # output piped into e.g. `head`: not an error of ours
         sys.stderr.close()
         return 0
+    finally:
+        stored.set_notice(None)
     return 0
 
 

@@ -291,7 +291,8 @@ def save_figure(ax, path: str) -> None:
 
 
 def fmt(value) -> str:
-    """A value for a human summary: 5 significant digits, no ``-0``, lists shortened."""
+    """A value for a human summary: 5 significant digits, no ``-0``, lists shortened, a dict
+    as ``key: value`` pairs."""
     if isinstance(value, bool) or value is None:
         return str(value)
     if isinstance(value, float):
@@ -302,6 +303,8 @@ def fmt(value) -> str:
     if isinstance(value, (list, tuple)):
         items = [fmt(v) for v in value[:8]]
         return "[" + ", ".join(items) + (", ..." if len(value) > 8 else "") + "]"
+    if isinstance(value, dict):  # e.g. order -> amplitude
+        return ", ".join(f"{k}: {fmt(v)}" for k, v in value.items())
     return str(value)
 
 

@@ -59,7 +59,8 @@ def add_parser(sub) -> None:
                    help="l2: least squares; huber: robust to outliers and dropouts (residuals "
                    "in noise levels, threshold 1.345) (default l2)")
     p.add_argument("--optimizer", choices=("lm", "lbfgs", "adam"),
-                   help="lm: Levenberg-Marquardt (optimistix; least squares only); lbfgs, "
+                   help="lm: Levenberg-Marquardt (gearjax's own, one compiled program; least "
+                   "squares only); lbfgs, "
                    "adam: optax (default lm for l2, lbfgs for huber)")
     p.add_argument("--plot", metavar="FILE.png", help="measured and fitted traces (or order "
                    "amplitudes) (default: none)")

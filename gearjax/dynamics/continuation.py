@@ -66,7 +66,7 @@ def _residual(model, coef, p, z):
     return cycle_map(model, coef, _at(p, z[2]), z[:2]) - z[:2]
 
 
-@stored_jit
+@stored_jit(label="the continuation's corrector")
 def _correct(model, coef, p, z_pred, tangent):
     """Newton on the extended system from ``z_pred``. The residual and its Jacobian come from
     one forward-mode pass, and the last iteration's Jacobian gives the tangent and the

@@ -122,10 +122,10 @@ def iso_loss_factor(pair) -> float:
     return math.pi * (u + 1) / (pair.pinion.teeth * u) * (1 - eps + eps1**2 + eps2**2)
 
 
-_loss_jit = stored_jit(loss_coefficients)
+_loss_jit = stored_jit(loss_coefficients, label="the friction loss coefficients")
 
 
-@stored_jit
+@stored_jit(label="the mesh power loss")
 def _solve_loss(model, op, coef, loss):
     from .periodic import steady_state_and_edges
 

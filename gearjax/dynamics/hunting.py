@@ -252,7 +252,7 @@ def basis_weights(model: DTEModel, errors: ToothErrors) -> Array:
     return jnp.stack(cols, -1)
 
 
-@stored_jit
+@stored_jit(label="the hunting-period steady state")
 def hunting_states(model: DTEModel, op: Operating, coef: CycleCoefficients,
                    errors: ToothErrors):
     """Normalised states ``(xi, xi')`` at every sample of the hunting period (``N x 2 x M``)

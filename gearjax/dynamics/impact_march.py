@@ -17,7 +17,6 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
-import optimistix as optx
 
 from .contact import NonlinearModel, Params, params, region_coefficients, sides, switches
 from .march import MarchResult, SolverError
@@ -43,6 +42,7 @@ def _field(model: NonlinearModel):
 
 def _events(model: NonlinearModel):
     import diffrax
+    import optimistix as optx  # here, not at the top: 0.15 s of import a periodic run skips
 
     n = model.n_slots
 

@@ -142,7 +142,7 @@ class DTEModel(eqx.Module):
         return tuple(sorted(jumps))
 
 
-_slot_terms_jit = stored_jit(lambda model, tau: model._slot_terms(tau))
+_slot_terms_jit = stored_jit(lambda model, tau: model._slot_terms(tau), label="the mesh terms")
 
 
 def check_operating(op: Operating) -> None:

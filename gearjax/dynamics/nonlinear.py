@@ -56,8 +56,8 @@ class NonlinearResponse(eqx.Module):
     unresolved: int
 
 
-_shoot = stored_jit(shoot)
-_find = stored_jit(find_orbit)
+_shoot = stored_jit(shoot, label="the shooting solver (nonlinear mesh)")
+_find = stored_jit(find_orbit, label="the periodic-orbit search (nonlinear mesh)")
 
 
 def nonlinear_response(model: DTEModel, contact: Contact, op: Operating,

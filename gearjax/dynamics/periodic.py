@@ -399,11 +399,11 @@ def periodic_response(model: DTEModel, op: Operating, samples_per_cycle: int = 2
     return to_physical(model, op, grid, ss)
 
 
-coefficients_jit = stored_jit(cycle_coefficients)
+coefficients_jit = stored_jit(cycle_coefficients, label="the cycle coefficients")
 """:func:`cycle_coefficients`, compiled (shared by single solves and sweeps)."""
 
 
-@stored_jit
+@stored_jit(label="the periodic steady-state solver")
 def _solve_jit(model, op, coef):
     return steady_state(model, op, coef)
 

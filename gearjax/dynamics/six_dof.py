@@ -213,7 +213,7 @@ def output_signs(model: SixDOFModel, op: Operating, coef: SixDOFCoefficients) ->
         jnp.atleast_1d(op.speed), jnp.atleast_1d(op.torque))
 
 
-coefficients_jit = stored_jit(six_dof_coefficients)
+coefficients_jit = stored_jit(six_dof_coefficients, label="the six-DOF cycle coefficients")
 
 
 def _parameters(model: SixDOFModel, op: Operating):
@@ -410,7 +410,7 @@ class SixDOFResponse(eqx.Module):
     det_expected: Array
 
 
-@stored_jit
+@stored_jit(label="the six-DOF steady-state solver")
 def _solve_jit(model, op, coef):
     ss = steady_state(model, op, coef)
     return ss, responses(model, op, coef, ss.x)

@@ -130,7 +130,8 @@ def _clenshaw(c, x):
     return chebyshev.clenshaw(c, jnp.asarray(x)[..., None])
 
 
-compiled_coefficients = stored_jit(switching_coefficients)
+compiled_coefficients = stored_jit(switching_coefficients,
+                                   label="the nonlinear mesh's cycle coefficients")
 
 
 def at_operating_point(model: NonlinearModel, coef: SwitchingCoefficients,
@@ -372,7 +373,7 @@ def _cycle(model: NonlinearModel, pre: Pass, x0: Array, save: bool):
     return x1, samples, CycleStats(*acc)
 
 
-compiled_cycle = stored_jit(cycle)
+compiled_cycle = stored_jit(cycle, label="the nonlinear mesh's cycle map")
 """:func:`cycle` compiled (one program for every operating point: the data are inputs)."""
 
 _CLEAR = 1e-3

@@ -90,7 +90,7 @@ class Scaled(StiffnessModel):
         return self.base.jump_phases()
 
 
-@stored_jit
+@stored_jit(label="the stiffness model")
 def evaluate(model: StiffnessModel, tau: ArrayLike, separation: bool = False) -> Array:
     """``model.pair_stiffness(tau)`` (or ``pair_separation`` with ``separation``), compiled
     (eager evaluation of the heavier models is slow)."""

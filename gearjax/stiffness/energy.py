@@ -185,7 +185,7 @@ def tooth_fit_report(pair: GearPair) -> dict[str, float | bool | str]:
     return out
 
 
-@stored_jit
+@stored_jit(label="the potential-energy tooth stiffness")
 def _tooth_values(pair: GearPair):
     """The numbers of :func:`tooth_fit_report`, in one compiled call."""
     return [dict(cutter_addendum=t.cutter_addendum, cutter_tip_radius=t.cutter_tip_radius,
