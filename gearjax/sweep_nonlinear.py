@@ -42,7 +42,6 @@ from .dynamics.shooting import (
     POINCARE,
     Orbit,
     minimal_period,
-    poincare,
     polished,
     settle,
     shoot,
@@ -142,26 +141,33 @@ def _line(model: NonlinearModel, coef_grid, data_out, carry, inputs, settle_cycl
                         jnp.asarray(2))
 
             x0, period, lam, stable, how = jax.lax.cond(k == 2, march, accept, None)
-            pts = jax.lax.cond((period == 1) | (period < 0),
-                               lambda _: jnp.broadcast_to(x0, (MAX_PERIOD, 2)),
-                               lambda _: poincare(model, coef, p, x0, MAX_PERIOD), None)
-            period = jnp.where(period > 1, minimal_period(pts, x0, period), period)
+            # one pass over the orbit's cycles (MAX_PERIOD of them where the period is above 1
+            # or none was found): the Poincare points that reduce the period, and each
+            # cycle's extremes and contact counts, so the program holds one copy of the
+            # sampled cycle and none of the bare cycle map for this
+            single = (period == 1) | (period < 0)
+            count = jnp.where(single, 1, MAX_PERIOD)
 
-            def body(i, c):  # every cycle of a period-n orbit: samples of the first, extremes
-                x, s0, st0, lo, hi, ff, bc = c
+            def body(i, c):  # the first cycle's samples, every cycle's end state and extremes
+                x, s0, st0, pts, lo, hi, ff, bc = c
                 x1, s, st = cycle(model, coef, p, x)
                 first = i == 0
                 s0 = jnp.where(first, s, s0)
                 st0 = jax.tree_util.tree_map(lambda a, b: jnp.where(first, a, b), st, st0)
-                return (x1, s0, st0, jnp.minimum(lo, s[:, 0].min()),
-                        jnp.maximum(hi, s[:, 0].max()), ff + st.free_flight,
-                        bc + st.back_contact)
+                return (x1, s0, st0, pts.at[i].set(x1), lo.at[i].set(s[:, 0].min()),
+                        hi.at[i].set(s[:, 0].max()), ff.at[i].set(st.free_flight),
+                        bc.at[i].set(st.back_contact))
 
-            init = (x0, lin_samples, CycleStats(zero, zero, zero, zero), jnp.inf, -jnp.inf,
-                    zero, zero)
+            flat = jnp.zeros(MAX_PERIOD, zero.dtype)
+            init = (x0, lin_samples, CycleStats(zero, zero, zero, zero),
+                    jnp.broadcast_to(x0, (MAX_PERIOD, 2)), flat, flat, flat, flat)
+            _, samples, stats, pts, lo, hi, ff, bc = jax.lax.fori_loop(0, count, body, init)
+            pts = jnp.where(single, jnp.broadcast_to(x0, (MAX_PERIOD, 2)), pts)
+            period = jnp.where(period > 1, minimal_period(pts, x0, period), period)
             n_cycles = jnp.maximum(period, 1)
-            _, samples, stats, lo, hi, ff, bc = jax.lax.fori_loop(0, n_cycles, body, init)
-            many = (lo, hi, ff / n_cycles, bc)
+            use = jnp.arange(MAX_PERIOD) < n_cycles
+            many = (jnp.min(jnp.where(use, lo, jnp.inf)), jnp.max(jnp.where(use, hi, -jnp.inf)),
+                    jnp.sum(jnp.where(use, ff, 0)) / n_cycles, jnp.sum(jnp.where(use, bc, 0)))
             return x0, period, lam, stable, how, samples, stats, pts, many
 
         x0, period, lam, stable, how, samples, stats, pts, many = jax.lax.cond(
