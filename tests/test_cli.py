@@ -4,6 +4,7 @@ import json
 import subprocess
 import sys
 
+import jax.numpy as jnp
 import numpy as np
 import pytest
 import xarray as xr
@@ -31,6 +32,26 @@ def test_stiffness_cli(tmp_path, capsys):
             "pair0_load_n"} <= set(data.dtype.names)
     assert data["phase"].min() == 0 and data["phase"].max() < 1
     assert plot.stat().st_size > 10_000
+
+
+@pytest.mark.parametrize("form", ["secant", "tangent"])
+def test_stiffness_cli_ltca_state_matches_the_contact_solve(form):
+    """The CSV's STE and loads (taken from the LTCA's evaluation program) equal the contact
+    problem's own solution (``LoadedContact.solve``) to round-off (about 1e-12: the sums of
+    ``k_j g_j`` cancel), and the loads sum to W."""
+    from gearjax.cli.stiffness import ltca_state
+    from gearjax.stiffness.factory import build_stiffness
+
+    pf = gearjax.load_preset("nasa-art")
+    ltca = build_stiffness(pf, "ltca", tabulate=False, form=form)
+    phase = np.arange(64) / 64
+    ste, loads = ltca_state(ltca, phase)
+    ref_ste, ref_loads = (np.asarray(a) for a in ltca.solve(jnp.asarray(phase)))
+    np.testing.assert_allclose(ste, ref_ste, rtol=1e-11, atol=0)
+    w = float(ltca.pair.transmitted_load(ltca.torque))
+    np.testing.assert_allclose(loads, ref_loads, rtol=0, atol=1e-11 * w)
+    np.testing.assert_allclose(loads.sum(-1), w, rtol=1e-13)
+    assert (ref_loads > 0).sum(-1).max() >= 2  # pairs share the load somewhere
 
 
 def test_stiffness_cli_scaled_ideal(capsys):
