@@ -12,6 +12,8 @@ from __future__ import annotations
 import jax.numpy as jnp
 import numpy as np
 
+from . import xnp
+
 
 def nodes(breaks, degree: int):
     """Chebyshev points on each piece between sorted ``breaks``: shape ``(pieces, degree+1)``
@@ -27,11 +29,11 @@ def nodes(breaks, degree: int):
 def coefficients(values, degree: int):
     """Chebyshev coefficients from values at :func:`nodes` (node axis first after the pieces:
     ``values`` of shape ``(pieces, degree+1, ...)``; result the same shape, coefficient axis in
-    place of the node axis)."""
+    place of the node axis; NumPy for NumPy ``values``)."""
     n = degree + 1
     t_mat = np.cos(np.outer(np.arange(n), np.pi * (np.arange(n) + 0.5) / n)) * 2 / n
     t_mat[0] /= 2
-    return jnp.tensordot(jnp.asarray(t_mat), jnp.asarray(values), axes=([1], [1])).swapaxes(0, 1)
+    return xnp.tensordot(t_mat, values, axes=([1], [1])).swapaxes(0, 1)
 
 
 def clenshaw(c, x):

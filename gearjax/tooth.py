@@ -32,13 +32,13 @@ which this module does not model (:func:`undercut` says so and the stiffness war
 
 At its lowest point the fillet's radius of curvature is ``rho + a^2 / (r + a)`` with
 ``a = r - y_c`` (the trochoid of ``C`` has ``a^2 / (r + a)``; the fillet is its offset by
-``rho``). Every function is pure ``jax.numpy`` and differentiable in the design data.
+``rho``). Every function is written with :mod:`gearjax.xnp` (NumPy on concrete design data,
+``jax.numpy`` on JAX arrays) and is differentiable in the design data.
 """
 
 from __future__ import annotations
 
 import equinox as eqx
-import jax
 from jaxtyping import Array, ArrayLike, Float
 
 from . import xnp
@@ -124,10 +124,20 @@ def fillet_point(tooth: ToothShape, phi: ArrayLike) -> tuple[Array, Array]:
 
 
 def fillet_slope(tooth: ToothShape, phi: ArrayLike) -> tuple[Array, Array]:
-    """``(dx/dphi, dy/dphi)`` along the fillet (forward-mode derivative of the point)."""
+    """``(dx/dphi, dy/dphi)`` along the fillet: :func:`fillet_point` differentiated by hand
+    (``C - I = (x_c - r phi, y_c - r)`` turns with ``phi``; equal to its forward-mode
+    derivative to round-off, ``tests/test_tooth.py``), so that it runs in NumPy too."""
     phi = xnp.asarray(phi)
-    _, tangents = jax.jvp(lambda p: fillet_point(tooth, p), (phi,), (xnp.ones_like(phi),))
-    return tangents
+    x_c, y_c = tip_centre(tooth)
+    r, rho = tooth.pitch_radius, tooth.cutter_tip_radius
+    cx, cy = x_c - r * phi, y_c
+    dy = cy - r
+    norm = xnp.hypot(cx, dy)
+    fx, fy = cx + rho * cx / norm, cy + rho * dy / norm
+    dfx = -r - rho * r * dy**2 / norm**3
+    dfy = rho * r * cx * dy / norm**3
+    c, s = xnp.cos(phi), xnp.sin(phi)
+    return dfx * c + dfy * s - fx * s + fy * c, -dfx * s + dfy * c - fx * c - fy * s
 
 
 def form_roll(tooth: ToothShape) -> Array:

@@ -1,11 +1,12 @@
 """``jax.numpy`` where an argument is a JAX array (traced ones included), NumPy otherwise.
 
-The geometry (:mod:`gearjax.geometry`, :mod:`gearjax.tooth`) is written once with these
-functions. On concrete design data (a pair made by :func:`gearjax.make_pair` holds NumPy
-leaves) it then runs in NumPy, without compiling and loading a small XLA program for every
-operation of the checks and the summary (about 20 of them, 0.25 s of every command with a
-warm cache, 0.8 s with a cold one); under ``jit``, ``vmap`` and ``grad`` its inputs are JAX
-arrays, and it is traced as before. The two agree to rounding (a few ulp).
+The geometry (:mod:`gearjax.geometry`, :mod:`gearjax.tooth`) and the potential-energy tooth
+stiffness (:mod:`gearjax.stiffness.energy`) are written once with these functions. On concrete
+design data (a pair made by :func:`gearjax.make_pair` holds NumPy leaves) it then runs in
+NumPy, without compiling and loading a small XLA program for every operation of the checks and
+the summary (about 20 of them, 0.25 s of every command with a warm cache, 0.8 s with a cold
+one); under ``jit``, ``vmap`` and ``grad`` its inputs are JAX arrays, and it is traced as
+before. The two agree to rounding (a few ulp).
 """
 
 from __future__ import annotations
@@ -33,15 +34,21 @@ def _either(name: str):
     return function
 
 
+abs = _either("abs")  # noqa: A001 (the array function of that name)
 arange = _either("arange")
 arccos = _either("arccos")
 asarray = _either("asarray")
+broadcast_to = _either("broadcast_to")
+clip = _either("clip")
 cos = _either("cos")
 hypot = _either("hypot")
 maximum = _either("maximum")
+minimum = _either("minimum")
 mod = _either("mod")
 ones_like = _either("ones_like")
 sign = _either("sign")
 sin = _either("sin")
 sqrt = _either("sqrt")
+sum = _either("sum")  # noqa: A001
 tan = _either("tan")
+tensordot = _either("tensordot")

@@ -272,3 +272,29 @@ def test_tabulated_ltca_equals_the_contact_analysis(pf, relieved):
     assert isinstance(built, Tabulated) and model_name(built) == "ltca"
     assert class_name(build_stiffness(pf, "ltca", mean=8e8)) == "Scaled(Tabulated(LoadedContact))"
     assert isinstance(build_stiffness(pf, "ltca", tabulate=False), LoadedContact)
+
+
+def test_curve_interpolant_of_the_potential_energy_curve(pf):
+    """The factory's LTCA runs on the potential-energy curve's Chebyshev interpolant: equal to
+    the curve to 1e-14 at 20001 rolls (none of them nodes), and the tabulated LTCA built on
+    it equals the exact contact analysis on the exact curve to 1e-11."""
+    from gearjax.stiffness.factory import build_stiffness, unwrap
+    from gearjax.stiffness.tabulated import CurveInterpolant
+
+    pair = pf.pair
+    exact_curve = PotentialEnergy(pair)
+    table = CurveInterpolant(exact_curve)
+    u = np.linspace(0.0, float(pair.contact_ratio), 20001)
+    ref = exact_curve.curve(u)
+    got = np.asarray(eqx.filter_jit(lambda m, x: m.curve(x))(table, jnp.asarray(u)))
+    assert np.max(np.abs(got - ref)) < 1e-14 * np.max(ref)
+    assert table.jump_phases() == exact_curve.jump_phases()
+    built = build_stiffness(pf, "ltca")
+    assert isinstance(unwrap(built).base, CurveInterpolant)
+    exact = build_stiffness(pf, "ltca", tabulate=False)
+    assert isinstance(exact.base, PotentialEnergy)
+    tau = np.linspace(0.0, 1.0, 2001)
+    a, b = evaluate(built, jnp.asarray(tau)), evaluate(exact, jnp.asarray(tau))
+    assert float(jnp.max(jnp.abs(a - b))) < 1e-11 * float(jnp.max(b))
+    assert unwrap(built).jump_phases() == pytest.approx(exact.jump_phases(), abs=1e-12)
+

@@ -71,6 +71,34 @@ def _cut_half_thickness(g, y, phis):
 
 
 @pytest.mark.parametrize("which", [0, 1])
+def test_fillet_slope_is_the_derivative_of_the_point(pair, which):
+    """The hand-differentiated slope equals forward-mode differentiation of the point, in
+    NumPy (concrete data) and traced, over the whole fillet."""
+    from gearjax.tooth import fillet_slope
+
+    tooth = tooth_shapes(pair)[which]
+    phi = np.linspace(*(float(p) for p in fillet_range(tooth)), 33)
+    _, (jx, jy) = jax.jvp(lambda q: fillet_point(tooth, q), (jnp.asarray(phi),),
+                          (jnp.ones(phi.size),))
+    sx, sy = fillet_slope(tooth, phi)
+    assert isinstance(sx, np.ndarray)
+    scale = float(np.max(np.hypot(jx, jy)))
+    np.testing.assert_allclose(sx, jx, rtol=0, atol=1e-13 * scale)
+    np.testing.assert_allclose(sy, jy, rtol=0, atol=1e-13 * scale)
+    tx, ty = jax.jit(lambda q: fillet_slope(tooth, q))(jnp.asarray(phi))
+    np.testing.assert_allclose(tx, jx, rtol=0, atol=1e-13 * scale)
+
+
+def test_potential_energy_curve_in_numpy_equals_the_traced_one(pair):
+    model = PotentialEnergy(pair)
+    u = np.linspace(0.0, float(pair.contact_ratio), 101)
+    k = model.curve(u)
+    assert isinstance(k, np.ndarray)
+    traced = jax.jit(lambda m, x: m.curve(x))(model, jnp.asarray(u))
+    np.testing.assert_allclose(k, traced, rtol=1e-14)
+
+
+@pytest.mark.parametrize("which", [0, 1])
 def test_root_point_and_radius_closed_forms(pair, which):
     tooth = tooth_shapes(pair)[which]
     g = _rack(tooth)

@@ -31,8 +31,8 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike
 
+from .. import xnp
 from ..geometry import GearPair
-from ..stored import stored_jit
 from ..tooth import (
     ToothShape,
     fillet_point,
@@ -74,14 +74,14 @@ def effective_modulus(pair: GearPair) -> Array:
 def involute_point(tooth: ToothShape, alpha: ArrayLike) -> tuple[Array, Array]:
     """Half thickness ``h`` and height ``y`` of the involute point of parameter ``alpha``."""
     rb, a2 = tooth.base_radius, tooth.half_angle_base
-    h = rb * (jnp.sin(alpha) + (a2 - alpha) * jnp.cos(alpha))
-    y = rb * (jnp.cos(alpha) - (a2 - alpha) * jnp.sin(alpha))
+    h = rb * (xnp.sin(alpha) + (a2 - alpha) * xnp.cos(alpha))
+    y = rb * (xnp.cos(alpha) - (a2 - alpha) * xnp.sin(alpha))
     return h, y
 
 
 def form_alpha(tooth: ToothShape) -> Array:
     """Involute parameter of the form point, where the involute meets the cut fillet."""
-    return tooth.half_angle_base - jnp.maximum(form_roll(tooth), 0.0) / tooth.base_radius
+    return tooth.half_angle_base - xnp.maximum(form_roll(tooth), 0.0) / tooth.base_radius
 
 
 def beam_compliances(tooth: ToothShape, roll_length: ArrayLike, youngs, poisson,
@@ -105,18 +105,18 @@ def beam_compliances(tooth: ToothShape, roll_length: ArrayLike, youngs, poisson,
     rb, a2, b = tooth.base_radius, tooth.half_angle_base, tooth.face_width
     e_bend = youngs if elastic_modulus is None else elastic_modulus
     shear_modulus = youngs / (2 * (1 + poisson))
-    a_c = a2 - jnp.asarray(roll_length) / rb
+    a_c = a2 - xnp.asarray(roll_length) / rb
     x_c, y_c = involute_point(tooth, a_c)
-    s_c, c_c = jnp.sin(a_c), jnp.cos(a_c)
+    s_c, c_c = xnp.sin(a_c), xnp.cos(a_c)
 
     def integrals(y, h, dy):
         # y, h, dy: (..., n) quadrature points; a_c etc. broadcast with a trailing axis.
         area = 2 * h * b
         inertia = (2 * h) ** 3 * b / 12
         arm = x_c[..., None] * s_c[..., None] + (y_c[..., None] - y) * c_c[..., None]
-        bend = jnp.sum(arm**2 / (e_bend * inertia) * dy, -1)
-        shear = jnp.sum(1.2 * c_c[..., None] ** 2 / (shear_modulus * area) * dy, -1)
-        axial = jnp.sum(s_c[..., None] ** 2 / (e_bend * area) * dy, -1)
+        bend = xnp.sum(arm**2 / (e_bend * inertia) * dy, -1)
+        shear = xnp.sum(1.2 * c_c[..., None] ** 2 / (shear_modulus * area) * dy, -1)
+        axial = xnp.sum(s_c[..., None] ** 2 / (e_bend * area) * dy, -1)
         return bend, shear, axial
 
     # involute part, alpha from alpha_c (contact) to the form point
@@ -124,14 +124,14 @@ def beam_compliances(tooth: ToothShape, roll_length: ArrayLike, youngs, poisson,
     half = 0.5 * (a_low - a_c)[..., None]
     alpha = half * _GL_X + 0.5 * (a_low + a_c)[..., None]
     h, y = involute_point(tooth, alpha)
-    dy = half * _GL_W * rb * (a2 - alpha) * jnp.cos(alpha)  # |dy/dalpha| d alpha
+    dy = half * _GL_W * rb * (a2 - alpha) * xnp.cos(alpha)  # |dy/dalpha| d alpha
     bend, shear, axial = integrals(y, h, dy)
 
     # the fillet, from the root circle to the form point, in the cutter's roll angle phi
     phi_root, phi_form = fillet_range(tooth)
     phi = 0.5 * (phi_form - phi_root) * (_GL_X + 1) + phi_root
     h_f, y_f = fillet_point(tooth, phi)
-    dy_f = jnp.abs(fillet_slope(tooth, phi)[1]) * 0.5 * (phi_form - phi_root) * _GL_W
+    dy_f = xnp.abs(fillet_slope(tooth, phi)[1]) * 0.5 * (phi_form - phi_root) * _GL_W
     b2, s2, ax2 = integrals(y_f, h_f, dy_f)
     return bend + b2, shear + s2, axial + ax2
 
@@ -156,14 +156,14 @@ def fillet_compliance(tooth: ToothShape, roll_length: ArrayLike, youngs) -> Arra
     stress) or ``E / (1 - nu^2)`` (plane strain).
     """
     rb, b = tooth.base_radius, tooth.face_width
-    a_c = tooth.half_angle_base - jnp.asarray(roll_length) / rb
+    a_c = tooth.half_angle_base - xnp.asarray(roll_length) / rb
     x_c, y_c = involute_point(tooth, a_c)
     c = sainsot_coefficients(tooth)
     r_f, theta_f = tooth.root_radius, c["theta_f"]
-    u_f = y_c + x_c * jnp.tan(a_c) - r_f * jnp.cos(theta_f)
+    u_f = y_c + x_c * xnp.tan(a_c) - r_f * xnp.cos(theta_f)
     ratio = u_f / root_chord(tooth)
-    return jnp.cos(a_c) ** 2 / (youngs * b) * (c["L"] * ratio**2 + c["M"] * ratio
-                                                + c["P"] * (1 + c["Q"] * jnp.tan(a_c) ** 2))
+    return xnp.cos(a_c) ** 2 / (youngs * b) * (c["L"] * ratio**2 + c["M"] * ratio
+                                                + c["P"] * (1 + c["Q"] * xnp.tan(a_c) ** 2))
 
 
 def tooth_fit_report(pair: GearPair) -> dict[str, float | bool | str]:
@@ -185,9 +185,8 @@ def tooth_fit_report(pair: GearPair) -> dict[str, float | bool | str]:
     return out
 
 
-@stored_jit(label="the potential-energy tooth stiffness")
 def _tooth_values(pair: GearPair):
-    """The numbers of :func:`tooth_fit_report`, in one compiled call."""
+    """The numbers of :func:`tooth_fit_report` (in NumPy for a concrete pair)."""
     return [dict(cutter_addendum=t.cutter_addendum, cutter_tip_radius=t.cutter_tip_radius,
                  form_diameter=2 * form_radius(t), root_thickness=root_chord(t),
                  form_roll=form_roll(t), **sainsot_coefficients(t))
@@ -212,17 +211,17 @@ def tooth_model_warnings(pair: GearPair) -> list[str]:
 
 def hertz_compliance(pair: GearPair) -> Array:
     """Linearised Hertzian line-contact compliance ``4 (1 - nu^2) / (pi E b)`` (m/N)."""
-    b = jnp.minimum(pair.pinion.face_width, pair.gear.face_width)
-    return 4 * (1 - pair.poisson_ratio**2) / (jnp.pi * pair.youngs_modulus * b)
+    b = xnp.minimum(pair.pinion.face_width, pair.gear.face_width)
+    return 4 * (1 - pair.poisson_ratio**2) / (xnp.pi * pair.youngs_modulus * b)
 
 
 def compliance_terms(pair: GearPair, s: ArrayLike) -> dict[str, Array]:
     """Every compliance term (m/N) of the pair in contact at LOA position ``s`` (m)."""
-    s = jnp.asarray(s)
+    s = xnp.asarray(s)
     p, g = tooth_shapes(pair)
     e, nu, e_star = pair.youngs_modulus, pair.poisson_ratio, effective_modulus(pair)
     roll = (s, pair.line_of_action_length - s)
-    terms = {"hertz": jnp.broadcast_to(hertz_compliance(pair), s.shape)}
+    terms = {"hertz": xnp.broadcast_to(hertz_compliance(pair), s.shape)}
     for label, tooth, lam in (("pinion", p, roll[0]), ("gear", g, roll[1])):
         bend, shear, axial = beam_compliances(tooth, lam, e, nu, elastic_modulus=e_star)
         terms[f"{label}_bending"] = bend
@@ -234,7 +233,7 @@ def compliance_terms(pair: GearPair, s: ArrayLike) -> dict[str, Array]:
 
 def single_pair_stiffness(pair: GearPair, u: ArrayLike) -> Array:
     """Series stiffness of one pair at roll ``u`` mesh cycles after entry (N/m), not masked."""
-    s = pair.s_A + jnp.asarray(u) * pair.base_pitch
+    s = pair.s_A + xnp.asarray(u) * pair.base_pitch
     return 1.0 / sum(compliance_terms(pair, s).values())
 
 

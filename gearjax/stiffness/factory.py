@@ -11,7 +11,7 @@ from .energy import PotentialEnergy
 from .ideal import EqualSharing
 from .ltca import LoadedContact
 from .tables import PairCurve, load_pair_curve, load_static_analysis
-from .tabulated import Tabulated
+from .tabulated import CurveInterpolant, Tabulated
 
 MODELS = ("ideal", "analytical", "ltca", "table")
 
@@ -83,7 +83,9 @@ def build_stiffness(
             the mean of the potential-energy model.
         tabulate: hand the ``ltca`` model over as its :class:`Tabulated` interpolant (one
             contact analysis at build time instead of one per call; agrees to about 1e-12,
-            but is not differentiable with respect to the contact analysis's own inputs).
+            but is not differentiable with respect to the contact analysis's own inputs),
+            and run that analysis on the potential-energy curve's :class:`CurveInterpolant`
+            (3e-15 of the curve; a smaller compiled program).
         form: ``secant`` (the paper's ``N_j / delta``) or ``tangent`` (``k_j`` with the gaps
             as errors ``e_j``) for ``ltca``.
     """
@@ -108,6 +110,8 @@ def build_stiffness(
         if torque is None:
             raise GearInputError("--torque", None, "is required by the ltca model (no "
                                  "operating.input_torque in the gear file)")
+        if tabulate and isinstance(base, PotentialEnergy):
+            base = CurveInterpolant(base)  # a smaller compiled contact analysis
         base = LoadedContact(pair, base, torque, relief=pair_file.tip_relief(), form=form)
         if tabulate:
             base = Tabulated(base)

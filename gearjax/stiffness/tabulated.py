@@ -25,7 +25,7 @@ from jaxtyping import Array, Float
 
 from .. import chebyshev
 from ..geometry import GearPair
-from ._model import StiffnessModel, cycle_breaks, evaluate, evaluate_chunked
+from ._model import StiffnessModel, cycle_breaks, evaluate, evaluate_chunked, path_mask
 
 DEGREE = 16
 """Chebyshev degree per smooth piece."""
@@ -91,3 +91,51 @@ def max_interpolation_error(model: Tabulated, samples: int = 20001) -> float:
     exact = evaluate_chunked(model.source, tau)
     approx = np.asarray(evaluate(model, jnp.asarray(tau)))
     return float(np.max(np.abs(approx - exact)) / np.max(np.abs(exact)))
+
+
+CURVE_PIECES = 8
+"""Equal pieces of the path of contact in :class:`CurveInterpolant` (degree :data:`DEGREE`)."""
+
+
+class CurveInterpolant(StiffnessModel):
+    """A single-pair stiffness curve (``source.curve``, e.g. the potential-energy model's)
+    replaced by its piecewise Chebyshev interpolant on the path ``0 <= u <= eps``.
+
+    The loaded tooth contact analysis evaluates its base curve at every slot of every phase
+    it is asked about; with the potential-energy integrals in it (two 48-point quadratures
+    per tooth), its compiled program took 1.9 s to compile, against about 0.6 s with this
+    interpolant in their place (``experiments/benchmarks/RESULTS.md``). The curve is analytic
+    along the path, so :data:`CURVE_PIECES` pieces of degree :data:`DEGREE` agree with it to
+    about 3e-15 of its largest value (``tests/test_stiffness.py``). The nodes are evaluated once,
+    in NumPy for a concrete pair (:mod:`gearjax.xnp`). Like :class:`Tabulated`, it does not
+    follow the source's inputs (the pair's geometry) under differentiation.
+    """
+
+    pair: GearPair
+    breaks: Float[Array, " pieces_plus_1"]
+    coeffs: Float[Array, "pieces k"]
+    slots: tuple[int, ...] = eqx.field(static=True)
+    jumps: Float[Array, " n"]  # concrete phases, a leaf (as in Tabulated)
+
+    def __init__(self, source: StiffnessModel, pieces: int = CURVE_PIECES,
+                 degree: int = DEGREE):
+        self.pair = source.pair
+        self.slots = tuple(source.slots)
+        self.jumps = np.asarray(source.jump_phases(), dtype=float)
+        breaks = np.linspace(0.0, float(source.pair.contact_ratio), pieces + 1)
+        self.breaks = breaks
+        self.coeffs = chebyshev.coefficients(source.curve(chebyshev.nodes(breaks, degree)),
+                                             degree)
+
+    def curve(self, u):
+        """Single-pair stiffness at roll ``u`` in [0, eps] (N/m)."""
+        piece, x = chebyshev.locate(self.breaks, jnp.asarray(u))
+        return chebyshev.clenshaw(self.coeffs[piece], x)
+
+    def pair_stiffness(self, tau):
+        u = self.slot_roll(tau)
+        k = self.curve(jnp.clip(u, 0.0, self.pair.contact_ratio))
+        return jnp.where(path_mask(self.pair, u), k, 0.0)
+
+    def jump_phases(self):
+        return tuple(float(j) for j in np.asarray(self.jumps))
