@@ -25,6 +25,15 @@ def namespace(*args, **kwargs):
     return jnp if jax_in else np
 
 
+def eager_namespace(*args, **kwargs):
+    """``numpy`` unless an argument holds a tracer (inside ``jit``, ``grad`` or ``vmap``), else
+    ``jax.numpy``: for code that gets concrete JAX arrays (a compiled program's results) and
+    would otherwise run every operation on them as a small XLA program of its own."""
+    traced = any(isinstance(leaf, jax.core.Tracer)
+                 for leaf in jax.tree_util.tree_leaves((args, kwargs)))
+    return jnp if traced else np
+
+
 def _either(name: str):
     def function(*args, **kwargs):
         return getattr(namespace(*args, **kwargs), name)(*args, **kwargs)

@@ -196,3 +196,38 @@ def test_bad_nonlinear_input(tmp_path, args, key):
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and key in lines[0] and "Traceback" not in result.stderr
     assert not (tmp_path / "x.csv").exists()
+
+
+def test_concrete_post_processing_in_numpy_traced_in_jax():
+    """On concrete inputs (the CLI's single point) the mesh forces, the sampled friction loss
+    and the linear periodic response run in NumPy (no small XLA program per operation);
+    traced, the same code gives JAX arrays, equal to rounding."""
+    from gearjax.dynamics.contact import Contact, NonlinearModel, back_side_phase, mesh_force
+    from gearjax.dynamics.efficiency import sampled_power_loss
+
+    model = DTEModel(EqualSharing(PAIR, KBAR))
+    nl = NonlinearModel(model, Contact(60e-6, back_side_phase(PAIR)))
+    op = Operating(rpm(6000.0), TORQUE, 0.1, 0.05)
+    tau = np.arange(64) / 64
+    xs = float(model.static_deflection(TORQUE))
+    dte = xs * (1 + 1.5 * np.sin(2 * np.pi * tau))  # unloads (and hits the back) somewhere
+    rate = np.gradient(dte) * 64 / float(model.pair.mesh_period(op.speed))
+    drive, back = mesh_force(nl, op, tau, dte, rate)
+    assert isinstance(drive, np.ndarray) and isinstance(back, np.ndarray)
+    assert (drive == 0).any() and (drive > 0).any()
+    t_drive, t_back = jax.jit(lambda *a: mesh_force(nl, op, *a))(tau, dte, rate)
+    assert isinstance(t_drive, jax.Array)
+    np.testing.assert_allclose(drive, t_drive, rtol=1e-14, atol=1e-9)
+    np.testing.assert_allclose(back, t_back, rtol=1e-14, atol=1e-9)
+    loss = sampled_power_loss(model, op, tau, drive)
+    assert loss > 0 and loss == pytest.approx(sampled_power_loss(
+        model, op, jnp.asarray(tau), jnp.asarray(drive)), rel=1e-14)
+    from gearjax.dynamics.periodic import _solve_jit, coefficients_jit, make_grid, to_physical
+
+    lin = periodic_response(model, op, M)
+    assert isinstance(lin.dte, np.ndarray)
+    grid = make_grid(model, op.speed, M, None, op.mu, op.zeta)
+    ss = _solve_jit(model, op, coefficients_jit(model, grid))
+    traced = jax.jit(lambda s: to_physical(model, op, grid, s).dte)(ss)
+    assert isinstance(traced, jax.Array)
+    np.testing.assert_allclose(lin.dte, traced, rtol=1e-14)

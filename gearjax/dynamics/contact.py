@@ -38,6 +38,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
+from .. import xnp
 from ..errors import GearInputError
 from ..geometry import GearPair, backlash, tooth_thickness_at
 from .model import DTEModel, friction_signs
@@ -119,8 +120,8 @@ class NonlinearModel(eqx.Module):
 
     def mirrored_phase(self, tau: ArrayLike) -> Array:
         """``tau' = mod(eps - phi_b - tau, 1)``: where the back-side pairs are."""
-        return jnp.mod(self.pair.contact_ratio - self.contact.back_side_phase
-                       - jnp.asarray(tau), 1.0)
+        return xnp.mod(self.pair.contact_ratio - self.contact.back_side_phase
+                       - xnp.asarray(tau), 1.0)
 
     def jump_phases(self) -> tuple[float, ...]:
         """Drive-side jumps and their mirror images (the back side's), in [0, 1)."""
@@ -253,18 +254,21 @@ def mesh_force(model: NonlinearModel, op, tau, dte, dte_rate):
     Drive loads are zero where the flank is not compressed, back loads where ``delta >= -b``.
     Returns ``(drive (..., n), back (..., n))``.
     """
+    # NumPy on concrete inputs (the CLI's), so that none of these operations is a small XLA
+    # program of its own; jax.numpy when traced
+    xp = xnp.eager_namespace(model, op, tau, dte, dte_rate)
     lin = model.linear
     pair = model.pair
-    tau = jnp.asarray(tau)
-    d = lin.slot_terms(tau)
-    bk = lin.slot_terms(model.mirrored_phase(tau))
-    kbar = lin.mean_stiffness
-    c_ratio = 2 * op.zeta * jnp.sqrt(pair.effective_mass / kbar)
-    tc = pair.mesh_period(op.speed)
-    dte = jnp.asarray(dte)[..., None]
-    rate = jnp.asarray(dte_rate)[..., None]
+    tau = xp.asarray(tau)
+    d = {k: xp.asarray(v) for k, v in lin.slot_terms(tau).items()}
+    bk = {k: xp.asarray(v) for k, v in lin.slot_terms(model.mirrored_phase(tau)).items()}
+    kbar = xp.asarray(lin.mean_stiffness)
+    c_ratio = 2 * xp.asarray(op.zeta) * xp.sqrt(pair.effective_mass / kbar)
+    tc = pair.mesh_period(xp.asarray(op.speed))
+    dte = xp.asarray(dte)[..., None]
+    rate = xp.asarray(dte_rate)[..., None]
     flank = dte - d["e"]
-    drive = jnp.where(flank > 0, d["k"] * flank + c_ratio * d["k"] * (rate - d["de"] / tc), 0.0)
-    b = model.contact.backlash
-    back = jnp.where(dte + b < 0, bk["k"] * (dte + b) + c_ratio * bk["k"] * rate, 0.0)
+    drive = xp.where(flank > 0, d["k"] * flank + c_ratio * d["k"] * (rate - d["de"] / tc), 0.0)
+    b = xp.asarray(model.contact.backlash)
+    back = xp.where(dte + b < 0, bk["k"] * (dte + b) + c_ratio * bk["k"] * rate, 0.0)
     return drive, back

@@ -30,6 +30,7 @@ import equinox as eqx
 import jax.numpy as jnp
 from jaxtyping import Array
 
+from .. import xnp
 from ..stored import stored_jit
 from .grid import PhaseGrid
 from .model import DTEModel, Operating, friction_signs
@@ -67,7 +68,7 @@ def sliding_rate(pair, speed):
 def friction_power(pair, mu, speed, loads, s):
     """Instantaneous friction power ``sum_j mu |N_j| v_j`` (W) of per-slot loads ``N_j`` at
     positions ``s_j`` along the line of action (the slots on the last axis)."""
-    return mu * sliding_rate(pair, speed) * jnp.sum(jnp.abs(loads) * jnp.abs(s - pair.s_P), -1)
+    return mu * sliding_rate(pair, speed) * xnp.sum(xnp.abs(loads) * xnp.abs(s - pair.s_P), -1)
 
 
 def mean_power_loss(model: DTEModel, op: Operating, coef: CycleCoefficients,
@@ -159,12 +160,15 @@ def sampled_power_loss(model: DTEModel, op: Operating, tau, drive, back=None,
     mirrored phases ``back_tau``. A friction law's ``mu_j`` is taken at each pair's position
     (on the back side as in :meth:`~gearjax.dynamics.contact.NonlinearModel.slot_data`).
     """
+    xp = xnp.eager_namespace(model, op, tau, drive, back, back_tau)  # NumPy when concrete
+
     def power(loads, phases):
-        t = model.slot_terms(jnp.asarray(phases))
-        scale = jnp.abs(friction_signs(model, t, op.speed, op.torque))  # 1 for Coulomb
-        return friction_power(model.pair, op.mu, op.speed, scale * jnp.asarray(loads), t["s"])
+        t = {k: xp.asarray(v) for k, v in model.slot_terms(xp.asarray(phases)).items()}
+        scale = xp.abs(xp.asarray(friction_signs(model, t, op.speed, op.torque)))  # Coulomb: 1
+        return friction_power(model.pair, xp.asarray(op.mu), xp.asarray(op.speed),
+                              scale * xp.asarray(loads), t["s"])
 
     total = power(drive, tau)
     if back is not None:
         total = total + power(back, back_tau)
-    return float(jnp.mean(total))
+    return float(xp.mean(total))

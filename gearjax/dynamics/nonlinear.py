@@ -76,15 +76,15 @@ def nonlinear_response(model: DTEModel, contact: Contact, op: Operating,
     check_operating(op)
     nl = NonlinearModel(model, contact)
     m = samples_per_cycle
-    xs = float(model.static_deflection(op.torque))
-    tc = float(model.pair.mesh_period(op.speed))
+    xs = float(model.static_deflection(np.asarray(op.torque)))  # (NumPy: no XLA programs)
+    tc = float(model.pair.mesh_period(np.asarray(op.speed)))
     p = params(nl, op)
     linear = None
     if start is None:
         linear = periodic_response(model, op, m)
-        x_start = jnp.array([float(linear.dte[0]) / xs, float(linear.dte_rate[0]) * tc / xs])
+        x_start = np.array([float(linear.dte[0]) / xs, float(linear.dte_rate[0]) * tc / xs])
     else:
-        x_start = jnp.array([float(start[0]) / xs, float(start[1]) * tc / xs])
+        x_start = np.array([float(start[0]) / xs, float(start[1]) * tc / xs])
     linear_exact = linear is not None and float(np.min(np.asarray(linear.dte))) > 0
     if linear_exact:  # no flank unloads: the linear state is the orbit (as in the sweeps)
         x0, period, lam, stable, method = x_start, 1, linear.multipliers, bool(linear.stable), \
@@ -125,11 +125,11 @@ def nonlinear_response(model: DTEModel, contact: Contact, op: Operating,
                                                float(stats.back_contact), int(stats.unresolved))
     drive, back = mesh_force(nl, op, phase, dte, rate)
     total = np.asarray(drive.sum(-1) + back.sum(-1))
-    w = float(model.pair.transmitted_load(op.torque))
+    w = float(model.pair.transmitted_load(np.asarray(op.torque)))
     return NonlinearResponse(
         phase=jnp.asarray(phase), time=jnp.asarray(phase * tc), dte=jnp.asarray(dte),
         dte_rate=jnp.asarray(rate), period=period, multipliers=jnp.asarray(lam), stable=stable,
         free_flight_fraction=free_flight,
         back_contact=bool(back_flank > 0 or np.any(np.asarray(back) < 0)),
-        dynamic_factor=float(np.max(np.abs(total)) / w), poincare=jnp.asarray(pts) * xs,
+        dynamic_factor=float(np.max(np.abs(total)) / w), poincare=jnp.asarray(pts * xs),
         method=method, unresolved=unresolved)

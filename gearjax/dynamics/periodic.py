@@ -24,7 +24,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Bool, Complex, Float
 
-from .. import chebyshev
+from .. import chebyshev, xnp
 from ..errors import GearInputError, SolverError, UnstableError
 from ..stored import stored_jit
 from .grid import PhaseGrid, build_grid, min_substeps
@@ -409,13 +409,16 @@ def _solve_jit(model, op, coef):
 
 
 def to_physical(model: DTEModel, op: Operating, grid: PhaseGrid, ss: SteadyState):
-    xs = model.static_deflection(op.torque)
-    tc = model.pair.mesh_period(op.speed)
-    nan = jnp.where(ss.stable, 1.0, jnp.nan)
-    phase = jnp.asarray(grid.phase)
+    # NumPy for a concrete solve (a single point's results), jax.numpy when traced
+    xp = xnp.eager_namespace(model, op, grid, ss)
+    ss = jax.tree_util.tree_map(xp.asarray, ss)
+    xs = xp.asarray(model.static_deflection(xp.asarray(op.torque)))
+    tc = xp.asarray(model.pair.mesh_period(xp.asarray(op.speed)))
+    nan = xp.where(ss.stable, 1.0, xp.nan)
+    phase = xp.asarray(grid.phase)
     return PeriodicResponse(
-        phase=phase, time=phase * tc[..., None] if jnp.ndim(tc) else phase * tc,
-        dte=ss.xi * (xs * nan)[..., None] if jnp.ndim(xs * nan) else ss.xi * xs * nan,
-        dte_rate=ss.dxi * (xs / tc * nan)[..., None] if jnp.ndim(xs) else ss.dxi * xs / tc * nan,
+        phase=phase, time=phase * tc[..., None] if xp.ndim(tc) else phase * tc,
+        dte=ss.xi * (xs * nan)[..., None] if xp.ndim(xs * nan) else ss.xi * xs * nan,
+        dte_rate=ss.dxi * (xs / tc * nan)[..., None] if xp.ndim(xs) else ss.dxi * xs / tc * nan,
         multipliers=ss.multipliers, stable=ss.stable, det_phi=ss.det_phi,
         det_expected=ss.det_expected)

@@ -17,6 +17,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
+from .. import xnp
 from ..geometry import GearPair
 from ..stored import stored_jit
 
@@ -145,7 +146,9 @@ def cycle_breaks(model: StiffnessModel, pieces: int = 16, extra=()) -> np.ndarra
 def mean_stiffness(model: StiffnessModel, order: int = 12) -> Array:
     """Mean total stiffness over one mesh cycle (N/m), integrated piecewise between jumps."""
     nodes, weights = segment_nodes(cycle_breaks(model), order)
-    return jnp.sum(jnp.asarray(weights) * evaluate(model, jnp.asarray(nodes)).sum(-1))
+    k = evaluate(model, jnp.asarray(nodes))
+    xp = xnp.eager_namespace(k)  # (a NumPy scalar for a concrete model)
+    return xp.sum(weights * xp.asarray(k).sum(-1))
 
 
 def scale_to_mean(model: StiffnessModel, mean: ArrayLike) -> Scaled:
