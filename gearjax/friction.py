@@ -38,6 +38,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike
 
+from . import xnp
 from .errors import GearInputError
 
 OIL_FACTORS = {"mineral": 1.0, "pao": 0.8, "polyglycol": 0.7, "polyglycol-water-soluble": 0.6}
@@ -77,9 +78,11 @@ class Lubricant(eqx.Module):
         if oil_type not in OIL_FACTORS:
             raise GearInputError("lubricant.oil_type", oil_type,
                                  f"must be one of {', '.join(OIL_FACTORS)}")
-        self.viscosity = jnp.asarray(viscosity, dtype=float)
-        self.pressure_viscosity = jnp.asarray(pressure_viscosity, dtype=float)
-        self.roughness = jnp.asarray(rough, dtype=float)
+        # NumPy leaves for concrete values (as a made pair's): reading a gear file starts no
+        # XLA backend; JAX arrays (traced ones too) stay JAX arrays
+        self.viscosity = xnp.asarray(viscosity, dtype=float)
+        self.pressure_viscosity = xnp.asarray(pressure_viscosity, dtype=float)
+        self.roughness = xnp.asarray(rough, dtype=float)
         self.oil_type = oil_type
 
     @property

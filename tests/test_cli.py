@@ -169,6 +169,19 @@ def test_second_run_compiles_nothing(tmp_path):
     assert "gearjax: compil" not in runs[1].stderr
 
 
+def test_geometry_starts_no_backend():
+    """``geometry`` (parser, gear file, summary, tooth report) runs without starting JAX's
+    backend (no XLA program at all, not even a transfer): a subprocess, as a user runs it."""
+    code = ("import jax\n"
+            "from jax._src import xla_bridge\n"
+            "from gearjax.cli import main\n"
+            "assert main(['geometry', '--preset', 'nasa-art', '--json']) == 0\n"
+            "print('BACKEND', bool(xla_bridge._backends))\n")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert "BACKEND False" in r.stdout, r.stdout[-500:]
+
+
 def test_human_summary_formats_every_value(capsys):
     from gearjax.cli.common import print_summary
 
