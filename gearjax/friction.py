@@ -34,6 +34,7 @@ from __future__ import annotations
 import math
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike
@@ -239,7 +240,7 @@ class BenedictKelley(FrictionLaw):
     substep_factor = 6  # log |v_s| at the pitch point: 1.5e-6 of the DTE at 1x, 1e-7 at 6x
 
     def __check_init__(self):
-        if isinstance(self.lubricant.roughness, jnp.ndarray) and \
+        if not isinstance(self.lubricant.roughness, jax.core.Tracer) and \
                 not float(self.lubricant.mean_roughness) < 1.27e-6:
             raise GearInputError("lubricant.roughness", float(self.lubricant.mean_roughness),
                                  "Benedict-Kelley needs a mean roughness below 1.27 um "
