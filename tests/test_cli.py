@@ -152,7 +152,7 @@ def test_second_run_compiles_nothing(tmp_path):
     import os
 
     env = {**os.environ, "GEARJAX_CACHE_DIR": str(tmp_path / "cache"), "JAX_LOG_COMPILES": "1",
-           "GEARJAX_COMPILE_NOTICE_AFTER": "0.5"}
+           "GEARJAX_COMPILE_NOTICE_AFTER": "0.5", "GEARJAX_COMPILE_NOTICES": "1"}
     args = [sys.executable, "-m", "gearjax.cli", "stiffness", "--preset", "nasa-art", "--model",
             "ltca", "--samples-per-cycle", "64", "--out", str(tmp_path / "k.csv")]
     runs = [subprocess.run(args, capture_output=True, text=True, env=env, cwd=tmp_path)
@@ -180,6 +180,22 @@ def test_geometry_starts_no_backend():
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr[-2000:]
     assert "BACKEND False" in r.stdout, r.stdout[-500:]
+
+
+def test_error_after_a_compile_is_one_line_on_a_pipe(tmp_path):
+    """With an empty cache a bad speed is found only after the stiffness model compiled; stderr
+    (a pipe here) still holds the one error line, no compile notice (those are for terminals,
+    or GEARJAX_COMPILE_NOTICES=1)."""
+    import os
+
+    env = {**os.environ, "GEARJAX_CACHE_DIR": str(tmp_path / "cache"),
+           "GEARJAX_COMPILE_NOTICE_AFTER": "0"}
+    env.pop("GEARJAX_COMPILE_NOTICES", None)
+    r = subprocess.run([sys.executable, "-m", "gearjax.cli", "simulate", "--preset", "nasa-art",
+                        "--speed-rpm", "0.001", "--out", str(tmp_path / "x.csv")],
+                       capture_output=True, text=True, env=env, timeout=300)
+    assert r.returncode == 2
+    assert r.stderr.count("\n") == 1 and r.stderr.startswith("gearjax: error: --speed-rpm")
 
 
 def test_human_summary_formats_every_value(capsys):

@@ -8,9 +8,10 @@ The CLI only parses, calls the library and writes files. Exit status and stderr:
 * 3: the solve failed or the point is unstable (no steady state), or a fit did not converge;
 * 130: interrupted (Ctrl-C): one line.
 
-A program that compiles for more than a second on its first use is announced on stderr
-(``gearjax: compiling the nonlinear sweep's speed scan ...``, then how long it took), above the
-progress bar where there is one; ``sweep --quiet`` leaves these out with the bar.
+On a terminal, a program that compiles for more than a second on its first use is announced
+on stderr (``gearjax: compiling the nonlinear sweep's speed scan ...``, then how long it took),
+above the progress bar where there is one; ``sweep --quiet`` leaves these out with the bar, and
+``GEARJAX_COMPILE_NOTICES=1`` (or ``0``) shows (or hides) them wherever stderr goes.
 
 No traceback in any of these cases, and no partial output file: every file is written to a
 temporary name and renamed when complete (:mod:`gearjax.writing`).
@@ -78,6 +79,18 @@ def use_cpu_cores() -> None:
         pass
 
 
+def _notices_wanted(args) -> bool:
+    """Compile notices on a terminal (not with ``--quiet``); ``GEARJAX_COMPILE_NOTICES=1``
+    or ``0`` decides instead where set (a log file, a pipe: stderr then stays the error line
+    alone)."""
+    if getattr(args, "quiet", False):
+        return False
+    chosen = os.environ.get("GEARJAX_COMPILE_NOTICES", "").strip()
+    if chosen in ("0", "1"):
+        return chosen == "1"
+    return sys.stderr.isatty()
+
+
 def _notice(text: str) -> None:
     """A stage message on stderr, above a progress bar if one is shown."""
     from tqdm import tqdm
@@ -95,7 +108,7 @@ def main(argv: list[str] | None = None) -> int:
             parser.commands[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
         if not getattr(args, "no_cache", False) and args.command != "cache":
             cache.enable_compilation_cache()
-        stored.set_notice(None if getattr(args, "quiet", False) else _notice)
+        stored.set_notice(_notice if _notices_wanted(args) else None)
         args.func(args)
     except GearInputError as err:
         print(f"gearjax: error: {_message(err)}", file=sys.stderr)
