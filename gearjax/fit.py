@@ -334,7 +334,8 @@ def fit(
     # starting phases and offsets: scan the phase against the model at the starting guess
     phases0, offsets0 = [], []
     m_s = samples_per_cycle
-    for k, (xi, _) in enumerate(_cycles(problem, problem.start)):
+    for k, (xi, _) in enumerate(jax.tree_util.tree_map(np.asarray,
+                                                        _cycles(problem, problem.start))):
         t, d, tc = checked[k]
         trial = np.arange(m_s) / m_s
         idx = np.floor(np.mod(t[None, :] / tc + trial[:, None], 1.0) * m_s).astype(int) % m_s
@@ -343,7 +344,7 @@ def fit(
         best = int(np.argmin(((pred + off[:, None] - d[None, :]) ** 2).sum(1)))
         phases0.append(trial[best])
         offsets0.append(off[best])
-    theta0 = jnp.log(problem.start[jnp.asarray(problem.fit_idx)])
+    theta0 = jnp.asarray(np.log(np.asarray(problem.start)[list(problem.fit_idx)]))
     y0 = (theta0, jnp.asarray(phases0), jnp.asarray(offsets0))
     noise_of = _noise_rms if loss == "l2" else _noise_mad
     y, iterations, converged, stop, at = _solve(problem, y0, "l2", optimizer, max_steps, rtol,

@@ -147,15 +147,16 @@ def _levenberg_marquardt(problem, y0, max_steps: int, rtol, atol):
     program. (optimistix's LM gave the same estimates but compiled twice as long here, and
     the Jacobian for the statistics was a third program: issue 11's cold-fit target.)
     """
-    theta0, ph0, off0 = (jnp.asarray(a) for a in y0)
+    theta0, ph0, off0 = (np.asarray(a, dtype=float) for a in y0)  # (set up in NumPy)
     nf, nt = theta0.size, ph0.size
     scale = float(problem.scale_d)
-    v0 = jnp.concatenate([theta0, ph0, off0 / scale])
-    u0 = jnp.concatenate([jnp.exp(theta0), ph0, off0 / scale])
+    v0 = np.concatenate([theta0, ph0, off0 / scale])
+    u0 = np.concatenate([np.exp(theta0), ph0, off0 / scale])
     n_res = jax.eval_shape(_lm_residuals(problem, nf, nt), u0)[0].shape[0]
-    # strongly typed, as the loop returns them: one compile for every call
-    state = (v0, jnp.full(n_res, np.inf, dtype=v0.dtype), jnp.zeros((n_res, v0.size), v0.dtype),
-             jnp.asarray(np.float64(1e-3)), jnp.asarray(np.int32(0)), jnp.asarray(False))
+    # JAX arrays, strongly typed, as the loop returns them: one compile for every call
+    state = tuple(jnp.asarray(a) for a in (
+        v0, np.full(n_res, np.inf), np.zeros((n_res, v0.size)), np.float64(1e-3), np.int32(0),
+        np.bool_(False)))
     while True:
         before = int(state[4])
         until = np.int32(min(before + LM_CHUNK, max_steps + 1))
