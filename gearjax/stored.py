@@ -26,9 +26,9 @@ after :func:`gearjax.enable_compilation_cache`), in ``cache_dir("programs")``;
 A first call that traces and compiles (nothing stored for it yet, or no store) and takes
 longer than :data:`NOTICE_AFTER` seconds is announced through :func:`set_notice`'s callback:
 ``compiling the nonlinear sweep's speed scan ...`` when it passes that time, and how long it
-took when it is done. The CLI prints these on stderr, so that a progress bar does not sit at
-0 % without a word while the first chunk compiles. A program loaded from the store is not
-announced (its XLA program comes from the compilation cache).
+took when it is done. The CLI prints these on stderr when it is a terminal, so that a
+progress bar does not sit at 0 % without a word while the first chunk compiles. A program
+loaded from the store is not announced (its XLA program comes from the compilation cache).
 """
 
 from __future__ import annotations
@@ -58,7 +58,20 @@ _locks: dict[str, threading.Lock] = {}  # key -> the lock of its first call
 _locks_lock = threading.Lock()
 _notice: Callable[[str], None] | None = None
 
-NOTICE_AFTER = float(os.environ.get("GEARJAX_COMPILE_NOTICE_AFTER", "1.0"))
+
+
+def notice_delay(text: str | None) -> float | None:
+    """``GEARJAX_COMPILE_NOTICE_AFTER``'s seconds (default 1), None where it is not a finite
+    number >= 0 (the CLI refuses it then)."""
+    try:
+        value = float("1.0" if text is None else text)
+    except ValueError:
+        return None
+    return value if 0 <= value < float("inf") else None
+
+
+_delay = notice_delay(os.environ.get("GEARJAX_COMPILE_NOTICE_AFTER"))
+NOTICE_AFTER = 1.0 if _delay is None else _delay
 """Seconds a first call may trace and compile before it is announced (the environment
 variable ``GEARJAX_COMPILE_NOTICE_AFTER`` sets it; 0 announces every one)."""
 

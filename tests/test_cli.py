@@ -198,6 +198,19 @@ def test_error_after_a_compile_is_one_line_on_a_pipe(tmp_path):
     assert r.stderr.count("\n") == 1 and r.stderr.startswith("gearjax: error: --speed-rpm")
 
 
+@pytest.mark.parametrize("name,value", [("GEARJAX_COMPILE_NOTICE_AFTER", "abc"),
+                                        ("GEARJAX_COMPILE_NOTICE_AFTER", "-1"),
+                                        ("GEARJAX_COMPILE_NOTICE_AFTER", "nan"),
+                                        ("GEARJAX_COMPILE_NOTICES", "yes")])
+def test_bad_notice_settings_are_refused(name, value, monkeypatch, capsys):
+    monkeypatch.setenv(name, value)
+    assert main(["geometry", "--preset", "nasa-art", "--json"]) == 2
+    err = [line for line in capsys.readouterr().err.splitlines() if "warning" not in line]
+    assert err == [f"gearjax: error: {name} = '{value}': " + (
+        "must be a number of seconds >= 0 (or unset: 1)" if name.endswith("AFTER") else
+        "must be 1 (show), 0 (hide) or unset (shown on a terminal)")]
+
+
 def test_human_summary_formats_every_value(capsys):
     from gearjax.cli.common import print_summary
 

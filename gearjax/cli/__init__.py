@@ -83,11 +83,18 @@ def _notices_wanted(args) -> bool:
     """Compile notices on a terminal (not with ``--quiet``); ``GEARJAX_COMPILE_NOTICES=1``
     or ``0`` decides instead where set (a log file, a pipe: stderr then stays the error line
     alone)."""
+    delay = os.environ.get("GEARJAX_COMPILE_NOTICE_AFTER")
+    if delay is not None and stored.notice_delay(delay) is None:
+        raise GearInputError("GEARJAX_COMPILE_NOTICE_AFTER", delay,
+                             "must be a number of seconds >= 0 (or unset: 1)")
+    chosen = os.environ.get("GEARJAX_COMPILE_NOTICES")
+    if chosen is not None and chosen.strip() not in ("0", "1"):
+        raise GearInputError("GEARJAX_COMPILE_NOTICES", chosen, "must be 1 (show), 0 (hide) "
+                             "or unset (shown on a terminal)")
     if getattr(args, "quiet", False):
         return False
-    chosen = os.environ.get("GEARJAX_COMPILE_NOTICES", "").strip()
-    if chosen in ("0", "1"):
-        return chosen == "1"
+    if chosen is not None:
+        return chosen.strip() == "1"
     return sys.stderr.isatty()
 
 
