@@ -110,33 +110,31 @@ def fillet_range(tooth: ToothShape) -> tuple[Array, Array]:
     return x_c / r, (x_c + (r - y_c) / xnp.tan(tooth.pressure_angle)) / r
 
 
-def fillet_point(tooth: ToothShape, phi: ArrayLike) -> tuple[Array, Array]:
-    """Half thickness ``x`` and height ``y`` (gear frame) of the fillet point cut at ``phi``."""
-    phi = xnp.asarray(phi)
+def _rack_frame(tooth: ToothShape, phi):
+    """In the rack's frame at cutter roll ``phi``: the fillet point ``F = C + rho (C - I) /
+    |C - I|`` (``C`` the tip round's centre, ``I`` the pitch point), its derivative in
+    ``phi`` and ``cos phi``, ``sin phi``, which turn both into the gear's frame."""
     x_c, y_c = tip_centre(tooth)
     r, rho = tooth.pitch_radius, tooth.cutter_tip_radius
-    cx, cy = x_c - r * phi, y_c
-    dx, dy = cx, cy - r  # C - I
-    norm = xnp.hypot(dx, dy)
-    fx, fy = cx + rho * dx / norm, cy + rho * dy / norm
-    c, s = xnp.cos(phi), xnp.sin(phi)
+    cx, dy = x_c - r * phi, y_c - r  # C - I
+    norm = xnp.hypot(cx, dy)
+    point = (cx + rho * cx / norm, y_c + rho * dy / norm)
+    slope = (-r - rho * r * dy**2 / norm**3, rho * r * cx * dy / norm**3)
+    return point, slope, xnp.cos(phi), xnp.sin(phi)
+
+
+def fillet_point(tooth: ToothShape, phi: ArrayLike) -> tuple[Array, Array]:
+    """Half thickness ``x`` and height ``y`` (gear frame) of the fillet point cut at ``phi``."""
+    (fx, fy), _, c, s = _rack_frame(tooth, xnp.asarray(phi))
     return fx * c + fy * s, -fx * s + fy * c
 
 
 def fillet_slope(tooth: ToothShape, phi: ArrayLike) -> tuple[Array, Array]:
     """``(dx/dphi, dy/dphi)`` along the fillet: :func:`fillet_point` differentiated by hand
-    (``C - I = (x_c - r phi, y_c - r)`` turns with ``phi``; equal to its forward-mode
-    derivative to round-off, ``tests/test_tooth.py``), so that it runs in NumPy too."""
-    phi = xnp.asarray(phi)
-    x_c, y_c = tip_centre(tooth)
-    r, rho = tooth.pitch_radius, tooth.cutter_tip_radius
-    cx, cy = x_c - r * phi, y_c
-    dy = cy - r
-    norm = xnp.hypot(cx, dy)
-    fx, fy = cx + rho * cx / norm, cy + rho * dy / norm
-    dfx = -r - rho * r * dy**2 / norm**3
-    dfy = rho * r * cx * dy / norm**3
-    c, s = xnp.cos(phi), xnp.sin(phi)
+    (``C - I = (x_c - r phi, y_c - r)`` moves with ``phi``, and the frame turns by it; equal
+    to its forward-mode derivative to round-off, ``tests/test_tooth.py``), so that it runs in
+    NumPy too."""
+    (fx, fy), (dfx, dfy), c, s = _rack_frame(tooth, xnp.asarray(phi))
     return dfx * c + dfy * s - fx * s + fy * c, -dfx * s + dfy * c - fx * c - fy * s
 
 
