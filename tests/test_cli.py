@@ -35,17 +35,17 @@ def test_stiffness_cli(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("form", ["secant", "tangent"])
-def test_stiffness_cli_ltca_state_matches_the_contact_solve(form):
+def test_stiffness_cli_loaded_state_matches_the_contact_solve(form):
     """The CSV's STE and loads (taken from the LTCA's evaluation program) equal the contact
     problem's own solution (``LoadedContact.solve``) to round-off (about 1e-12: the sums of
     ``k_j g_j`` cancel), and the loads sum to W."""
-    from gearjax.cli.stiffness import ltca_state
     from gearjax.stiffness.factory import build_stiffness
+    from gearjax.stiffness.ltca import loaded_state
 
     pf = gearjax.load_preset("nasa-art")
     ltca = build_stiffness(pf, "ltca", tabulate=False, form=form)
     phase = np.arange(64) / 64
-    ste, loads = ltca_state(ltca, phase)
+    ste, loads = loaded_state(ltca, phase)
     ref_ste, ref_loads = (np.asarray(a) for a in ltca.solve(jnp.asarray(phase)))
     np.testing.assert_allclose(ste, ref_ste, rtol=1e-11, atol=0)
     w = float(ltca.pair.transmitted_load(ltca.torque))

@@ -37,28 +37,10 @@ def add_parser(sub) -> None:
     p.set_defaults(func=run)
 
 
-def ltca_state(ltca, phase: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The LTCA's loaded STE ``delta`` (m) and per-slot loads ``N_j`` (N) at ``phase``, from
-    the compiled program its kink search already ran (:func:`evaluate_chunked`), not a second
-    one: secant ``k_j = N_j / delta`` with ``sum N_j = W`` gives ``delta = W / sum k_j``; the
-    tangent form's ``k_j`` and gaps ``g_j`` of the loaded pairs give
-    ``delta = (W + sum k_j g_j) / sum k_j``."""
-    from ..stiffness._model import evaluate_chunked
-
-    k = evaluate_chunked(ltca, phase)
-    load = float(ltca.pair.transmitted_load(ltca.torque))
-    if ltca.form == "tangent":
-        gaps = evaluate_chunked(ltca, phase, separation=True)
-        ste = (load + (k * gaps).sum(-1)) / k.sum(-1)
-        return ste, k * np.maximum(ste[:, None] - gaps, 0.0)
-    ste = load / k.sum(-1)
-    return ste, k * ste[:, None]
-
-
 def run(args) -> None:
     from ..stiffness import Scaled, evaluate, iso6336_stiffness, mean_stiffness
     from ..stiffness.factory import unwrap
-    from ..stiffness.ltca import LoadedContact
+    from ..stiffness.ltca import LoadedContact, loaded_state
 
     check_outputs(args)
     n = integer("--samples-per-cycle", args.samples_per_cycle, 8, MAX_SAMPLES)
@@ -73,7 +55,7 @@ def run(args) -> None:
     columns.update({f"{lab}_stiffness_n_per_m": pairs[:, i] for i, lab in enumerate(labels)})
     ltca = unwrap(model)
     if isinstance(ltca, LoadedContact):
-        ste, loads = ltca_state(ltca, phase)
+        ste, loads = loaded_state(ltca, phase)
         if isinstance(model, Scaled):  # scaled: the STE the scaled stiffness gives, k_j = N_j / ste
             ste = ste / float(model.factor)
         columns["ste_m"] = ste

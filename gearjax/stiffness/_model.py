@@ -165,3 +165,11 @@ def contact_slots(pair: GearPair) -> tuple[int, ...]:
 def path_mask(pair: GearPair, u: ArrayLike) -> Array:
     """True where a pair with roll ``u`` is on the theoretical path ``0 <= u <= eps``."""
     return (u >= 0) & (u <= pair.contact_ratio)
+
+
+def on_path(model: StiffnessModel, tau: ArrayLike) -> Array:
+    """Slot stiffnesses of a model whose pairs follow ``model.curve(u)`` along the theoretical
+    path (``0 <= u <= eps``) and carry nothing off it."""
+    u = model.slot_roll(tau)
+    k = model.curve(jnp.clip(u, 0.0, model.pair.contact_ratio))
+    return jnp.where(path_mask(model.pair, u), k, 0.0)

@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import equinox as eqx
 import jax
-import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike
 
@@ -44,7 +43,7 @@ from ..tooth import (
     root_chord,
     tooth_shapes,
 )
-from ._model import StiffnessModel, contact_slots, path_mask
+from ._model import StiffnessModel, contact_slots, on_path
 
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(48)
 
@@ -257,9 +256,7 @@ class PotentialEnergy(StiffnessModel):
         return single_pair_stiffness(self.pair, u)
 
     def pair_stiffness(self, tau):
-        u = self.slot_roll(tau)
-        k = self.curve(jnp.clip(u, 0.0, self.pair.contact_ratio))
-        return jnp.where(path_mask(self.pair, u), k, 0.0)
+        return on_path(self, tau)
 
     def jump_phases(self):
         return (0.0, float(self.pair.lpstc_phase))

@@ -39,7 +39,7 @@ from jaxtyping import Array, ArrayLike, Float
 
 from ..errors import GearInputError
 from ..geometry import GearPair, involute
-from ._model import CHUNK, StiffnessModel, evaluate_prepared
+from ._model import CHUNK, StiffnessModel, evaluate_chunked, evaluate_prepared
 
 EXTENSION = 0.5
 """How far outside the path (mesh cycles) early or late corner contact is searched."""
@@ -255,3 +255,20 @@ class LoadedContact(StiffnessModel):
                 s = lam if i == 0 else float(p.line_of_action_length) - lam
                 kinks.add(((s - float(p.s_A)) / float(p.base_pitch)) % 1.0)
         return tuple(sorted(kinks))
+
+
+def loaded_state(ltca: LoadedContact, phase) -> tuple[np.ndarray, np.ndarray]:
+    """The loaded STE ``delta`` (m) and per-slot loads ``N_j`` (N) at concrete phases, from
+    the compiled program the kink search already ran (:func:`evaluate_chunked`), not a second
+    one (:meth:`LoadedContact.solve` under ``jit``): secant ``k_j = N_j / delta`` with
+    ``sum N_j = W`` gives ``delta = W / sum k_j``; the tangent form's ``k_j`` and gaps ``g_j``
+    of the loaded pairs give ``delta = (W + sum k_j g_j) / sum k_j``. Equal to the solve to
+    round-off (about 1e-12: the sums of ``k_j g_j`` cancel)."""
+    k = evaluate_chunked(ltca, phase)
+    load = float(ltca.pair.transmitted_load(ltca.torque))
+    if ltca.form == "tangent":
+        gaps = evaluate_chunked(ltca, phase, separation=True)
+        ste = (load + (k * gaps).sum(-1)) / k.sum(-1)
+        return ste, k * np.maximum(ste[:, None] - gaps, 0.0)
+    ste = load / k.sum(-1)
+    return ste, k * ste[:, None]

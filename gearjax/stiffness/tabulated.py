@@ -25,7 +25,7 @@ from jaxtyping import Array, Float
 
 from .. import chebyshev
 from ..geometry import GearPair
-from ._model import StiffnessModel, cycle_breaks, evaluate, evaluate_chunked, path_mask
+from ._model import StiffnessModel, cycle_breaks, evaluate, evaluate_chunked, on_path
 
 DEGREE = 16
 """Chebyshev degree per smooth piece."""
@@ -133,9 +133,7 @@ class CurveInterpolant(StiffnessModel):
         return chebyshev.clenshaw(self.coeffs[piece], x)
 
     def pair_stiffness(self, tau):
-        u = self.slot_roll(tau)
-        k = self.curve(jnp.clip(u, 0.0, self.pair.contact_ratio))
-        return jnp.where(path_mask(self.pair, u), k, 0.0)
+        return on_path(self, tau)
 
     def jump_phases(self):
         return tuple(float(j) for j in np.asarray(self.jumps))
