@@ -227,13 +227,16 @@ def _basis_sums(model: DTEModel, coef: CycleCoefficients, orders: tuple[int, int
            for j in range(kap.shape[-1])]
     tau = coef.grid.gauss
     k_sum, sb_sum = kap.sum(-1), sb.sum(-1)
+    sums = [jnp.stack(x) for x in zip(*out, strict=True)]
     for z, n_orders in ((pair.pinion.teeth, orders[0]), (pair.gear.teeth, orders[1])):
-        for k in range(1, n_orders + 1):
-            w = 2 * jnp.pi * k / z
-            for shape, slope in ((jnp.cos(w * tau), -w * jnp.sin(w * tau)),
-                                 (jnp.sin(w * tau), w * jnp.cos(w * tau))):
-                out.append((shape * k_sum, shape * sb_sum, slope * k_sum, slope * sb_sum))
-    return tuple(jnp.stack(x) for x in zip(*out, strict=True))
+        # every order at once (not one traced block per order): cos then sin of each k
+        w = (2 * jnp.pi / z * jnp.arange(1, n_orders + 1)).reshape((-1,) + (1,) * tau.ndim)
+        shape = jnp.stack([jnp.cos(w * tau), jnp.sin(w * tau)], 1)
+        slope = w[:, None] * jnp.stack([-jnp.sin(w * tau), jnp.cos(w * tau)], 1)
+        shape, slope = (a.reshape((2 * n_orders,) + tau.shape) for a in (shape, slope))
+        new = (shape * k_sum, shape * sb_sum, slope * k_sum, slope * sb_sum)
+        sums = [jnp.concatenate([a, b]) for a, b in zip(sums, new, strict=True)]
+    return tuple(sums)
 
 
 def basis_weights(model: DTEModel, errors: ToothErrors) -> Array:
@@ -243,13 +246,16 @@ def basis_weights(model: DTEModel, errors: ToothErrors) -> Array:
     c = jnp.arange(n)
     slots = model.stiffness.slots
     cols = [pair_errors(pair, errors, c - j) for j in slots]
+    cols = [jnp.stack(cols, -1)]
     for orders, z in ((errors.pinion_orders, pair.pinion.teeth),
                       (errors.gear_orders, pair.gear.teeth)):
-        for k in range(orders.shape[0]):
-            big = 2 * jnp.pi * (k + 1) * c / z  # a cos(A + x) + b sin(A + x), split on x
-            a, b = orders[k, 0], orders[k, 1]
-            cols += [a * jnp.cos(big) + b * jnp.sin(big), -a * jnp.sin(big) + b * jnp.cos(big)]
-    return jnp.stack(cols, -1)
+        k = jnp.arange(1, orders.shape[0] + 1)
+        big = 2 * jnp.pi * c[:, None] * k / z  # a cos(A + x) + b sin(A + x), split on x
+        a, b = orders[:, 0], orders[:, 1]
+        pairs = jnp.stack([a * jnp.cos(big) + b * jnp.sin(big),
+                           -a * jnp.sin(big) + b * jnp.cos(big)], -1)  # (N, K, 2)
+        cols.append(pairs.reshape(c.shape[0], 2 * orders.shape[0]))
+    return jnp.concatenate(cols, -1)
 
 
 @stored_jit(label="the hunting-period steady state")
