@@ -227,27 +227,35 @@ def test_human_summary_formats_every_value(capsys):
     assert capsys.readouterr().out.endswith("}\n")
 
 
-def test_cache_clear_empties_both_caches(tmp_path, monkeypatch, capsys):
-    """``gearjax cache clear`` removes the compiled programs and the stored traced ones, both
-    where they lie in the user cache folder (two folders) and in ``GEARJAX_CACHE_DIR`` (one)."""
+def test_cache_clear_empties_the_caches_and_nothing_else(tmp_path, monkeypatch, capsys):
+    """``gearjax cache clear`` removes the compiled programs, the stored traced ones and the
+    parsed units, both where they lie in the user cache folder (a folder each) and in
+    ``GEARJAX_CACHE_DIR`` (the compiled ones in it, the others in subfolders); a file of
+    another kind in ``GEARJAX_CACHE_DIR`` (a home folder typed by mistake) stays."""
     from gearjax.cli import main
 
+    names = {"xla": "jit_f-0a1b-cache", "programs": "0a1b.jaxexport", "units": "0a1b.pickle"}
     monkeypatch.delenv("GEARJAX_CACHE_DIR", raising=False)
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "home"))
-    folders = [tmp_path / "home" / "gearjax" / kind for kind in ("xla", "programs")]
-    for folder in folders:
+    folders = [tmp_path / "home" / "gearjax" / kind for kind in names]
+    for folder, name in zip(folders, names.values(), strict=True):
         folder.mkdir(parents=True)
-        (folder / "a").write_bytes(b"x")
+        (folder / name).write_bytes(b"x")
     assert main(["cache"]) == 0
-    assert "2 cached programs" in capsys.readouterr().out
+    assert "3 cached files" in capsys.readouterr().out
     assert main(["cache", "clear"]) == 0
-    assert "removed 2 cached programs" in capsys.readouterr().out
+    assert "removed 3 cached files" in capsys.readouterr().out
     assert not any(folder.exists() for folder in folders)
     one = tmp_path / "one"
     monkeypatch.setenv("GEARJAX_CACHE_DIR", str(one))
-    (one / "programs").mkdir(parents=True)
-    (one / "b").write_bytes(b"x")
-    (one / "programs" / "c").write_bytes(b"x")
+    for kind in ("programs", "units"):
+        (one / kind).mkdir(parents=True)
+        (one / kind / names[kind]).write_bytes(b"x")
+    (one / names["xla"]).write_bytes(b"x")
+    (one / "thesis.tex").write_bytes(b"keep me")
     assert main(["cache", "clear"]) == 0
-    assert "removed 2 cached programs" in capsys.readouterr().out
-    assert not one.exists()
+    assert "removed 3 cached files" in capsys.readouterr().out
+    assert sorted(f.name for f in one.rglob("*")) == ["thesis.tex"]
+    (one / "thesis.tex").unlink()
+    assert main(["cache", "clear"]) == 0
+    assert not one.exists()  # an empty cache folder goes too

@@ -1,9 +1,17 @@
-"""``gearjax cache``: the persistent caches (compiled XLA programs, traced programs): where
-they are; clear them."""
+"""``gearjax cache``: the persistent caches (compiled XLA programs, traced programs, parsed
+units): where they are; clear them."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from ..cache_dirs import enable_compilation_cache as enable_compilation_cache
+
+_ENTRIES = {"xla": ("*-cache", "*-atime"), "programs": ("*.jaxexport", "*.json"),
+            "units": ("*.json", "*.pickle")}
+"""The files each cache writes (JAX's compilation cache, :mod:`gearjax.stored`, pint): ``clear``
+removes these and nothing else, so a ``GEARJAX_CACHE_DIR`` that also holds other files (a home
+folder typed by mistake) keeps them."""
 
 
 def add_parser(sub) -> None:
@@ -20,22 +28,32 @@ def cache_folder() -> str:
     return cache_dir("xla")
 
 
-def run(args) -> None:
-    import shutil
-    from pathlib import Path
-
+def _folders() -> dict[str, Path]:
     from ..cache_dirs import cache_dir
 
-    # with GEARJAX_CACHE_DIR the traced programs lie inside the compiled ones' folder
-    folders = [Path(cache_folder())]
-    if not Path(cache_dir("programs")).is_relative_to(folders[0]):
-        folders.append(Path(cache_dir("programs")))
-    files = [f for d in folders if d.exists() for f in d.rglob("*") if f.is_file()]
+    return {kind: Path(cache_dir(kind)) for kind in _ENTRIES}
+
+
+def _entries(folders: dict[str, Path]) -> list[Path]:
+    return [f for kind, folder in folders.items() if folder.is_dir()
+            for pattern in _ENTRIES[kind] for f in folder.glob(pattern) if f.is_file()]
+
+
+def run(args) -> None:
+    folders = _folders()
+    files = _entries(folders)
     size = sum(f.stat().st_size for f in files)
-    shown = " and ".join(str(d) for d in folders)
+    # with GEARJAX_CACHE_DIR the other caches lie inside the compiled programs' folder
+    shown = " and ".join(str(d) for kind, d in folders.items() if kind == "xla"
+                         or not d.is_relative_to(folders["xla"]))
     if args.action == "clear":
-        for folder in folders:
-            shutil.rmtree(folder, ignore_errors=True)
-        print(f"removed {len(files)} cached programs ({size / 1e6:.1f} MB) from {shown}")
+        for f in files:
+            f.unlink(missing_ok=True)
+        for folder in sorted(folders.values(), key=lambda d: -len(d.parts)):
+            try:
+                folder.rmdir()  # only where nothing else is left in it
+            except OSError:
+                pass
+        print(f"removed {len(files)} cached files ({size / 1e6:.1f} MB) from {shown}")
     else:
-        print(f"{shown}: {len(files)} cached programs, {size / 1e6:.1f} MB")
+        print(f"{shown}: {len(files)} cached files, {size / 1e6:.1f} MB")
