@@ -57,17 +57,29 @@ def power_map(model, coef, p, x, period):
     return advance(model, coef, p, x, period)
 
 
+def _power_and_points(model, pre: Pass, x, period):
+    """``P^n(x)`` and the states ``P^k(x)`` after ``k = 1 .. MAX_PERIOD`` cycles
+    (``(MAX_PERIOD, 2)``; rows past ``n`` hold ``x``): what :func:`minimal_period` reads, from
+    the same pass."""
+    def body(k, c):
+        y, points = c
+        y = cycle_map(model, pre, pre.p, y)
+        return y, jnp.where(k < MAX_PERIOD, points.at[k].set(y), points)
+
+    return jax.lax.fori_loop(0, period, body, (x, jnp.broadcast_to(x, (MAX_PERIOD, 2))))
+
+
 @eqx.filter_jit
 def _value_and_jac(model, pre: Pass, x, period):
-    """``P^n(x)`` and ``D P^n(x)`` from one forward-mode pass; compiled on its own, so that
-    each Newton iteration, the final implicit-function step and every solver that shoots
+    """``P^n(x)``, ``D P^n(x)`` and :func:`_power_and_points`'s states from one forward-mode
+    pass; compiled on its own, so that each Newton iteration and every solver that shoots
     share one trace."""
     def f(y):
-        out = power_map(model, pre, pre.p, y, period)
-        return out, out
+        out, points = _power_and_points(model, pre, y, period)
+        return out, (out, points)
 
-    jac, val = jax.jacfwd(f, has_aux=True)(x)
-    return val, jac
+    jac, (val, points) = jax.jacfwd(f, has_aux=True)(x)
+    return val, jac, jax.lax.stop_gradient(points)
 
 
 def shoot(model: NonlinearModel, coef: SwitchingCoefficients | Pass, p: Params, x_start: Array,
@@ -77,48 +89,57 @@ def shoot(model: NonlinearModel, coef: SwitchingCoefficients | Pass, p: Params, 
 
     Each iteration takes ``P^n`` and its Jacobian ``D P^n`` from one forward-mode pass
     (``jax.jacfwd`` with the value as auxiliary output). The converged ``x`` then goes through
-    one implicit-function step ``x - (D P^n - I)^-1 (P^n(x) - x)`` with the Jacobian held
-    constant, which leaves the value unchanged (the residual is ~1e-12) and gives exactly the
-    implicit-function derivative ``dx/dtheta = -(D P^n - I)^-1 dP^n/dtheta`` in forward and
-    reverse mode. (optimistix's Newton gives the same orbits, but measured about 6x slower
-    here: its Jacobian path evaluates the map several times per iteration.)
+    one implicit-function step ``x - (D P^n - I)^-1 (P^n(x) - x)`` with the last iteration's
+    Jacobian held constant (and one plain pass of the map for ``P^n(x)``), which leaves the
+    value unchanged (the residual is ~1e-12) and gives exactly the implicit-function
+    derivative ``dx/dtheta = -(D P^n - I)^-1 dP^n/dtheta`` in forward and reverse mode. The
+    multipliers are that Jacobian's eigenvalues (taken within ``tol`` of the orbit).
+    (optimistix's Newton gives the same orbits, but measured about 6x slower here: its
+    Jacobian path evaluates the map several times per iteration.)
 
     With ``differentiable=False`` (callers that need no derivatives of the orbit, such as the
-    sweeps) the last Newton iteration's Jacobian serves for the multipliers and no pass
-    follows the loop: the orbit moves by the square of the last step (below 1e-20) and the
-    compiled program holds one copy of the map fewer.
+    sweeps) no pass follows the loop: the orbit moves by the square of the last step (below
+    1e-20) and the compiled program holds one copy of the map fewer.
     """
+    return _shoot(model, coef, p, x_start, period, tol, max_steps, differentiable)[0]
+
+
+def _shoot(model, coef, p, x_start, period, tol, max_steps, differentiable):
+    """:func:`shoot`, and the states after ``1 .. MAX_PERIOD`` cycles from the last Newton
+    iterate (within ``tol`` of the orbit: what :func:`polished` reads its minimal period
+    from, with no further pass over the map)."""
     pre = prepare(model, coef, p)  # the law and the substep maps, once
 
     def body(c):
-        x, k, _, _, _ = c
-        val, jac = _value_and_jac(model, jax.lax.stop_gradient(pre), x, period)
+        x, k, _, _, _, _ = c
+        val, jac, points = _value_and_jac(model, jax.lax.stop_gradient(pre), x, period)
         dx = jnp.linalg.solve(jac - jnp.eye(2), x - val)
-        return x + dx, k + 1, jnp.max(jnp.abs(dx)), jac, val - x
+        return x + dx, k + 1, jnp.max(jnp.abs(dx)), jac, val - x, points
 
     def cond(c):
-        x, k, size, _, _ = c
+        x, k, size, _, _, _ = c
         return (k < max_steps) & (size > tol * (1 + jnp.max(jnp.abs(x)))) & jnp.isfinite(size)
 
     x_start = jax.lax.stop_gradient(x_start)
-    init = (x_start, jnp.asarray(0), jnp.asarray(1e300), jnp.eye(2), jnp.zeros_like(x_start))
-    x, _, size, jac, res = jax.lax.while_loop(cond, body, init)
+    init = (x_start, jnp.asarray(0), jnp.asarray(1e300), jnp.eye(2), jnp.zeros_like(x_start),
+            jnp.broadcast_to(x_start, (MAX_PERIOD, 2)))
+    x, _, size, jac, res, points = jax.lax.while_loop(cond, body, init)
     x = jax.lax.stop_gradient(x)
     if differentiable:
-        val, jac = _value_and_jac(model, pre, x, period)  # carries d/dp
-        jac = jax.lax.stop_gradient(jac)
-        res = val - x
-        # the implicit-function step: derivatives with respect to p flow only through here
-        x0 = x - jnp.linalg.solve(jac - jnp.eye(2), res)
+        # the implicit-function step, with the last iteration's Jacobian (at a point within
+        # tol of x; the multipliers move by as little): derivatives with respect to p flow
+        # only through this value of the map
+        res = power_map(model, pre, pre.p, x, period) - x
+        x0 = x - jnp.linalg.solve(jax.lax.stop_gradient(jac) - jnp.eye(2), res)
     else:
         x0 = x
     lam = _multipliers(jac)
     scale = 1 + jnp.max(jnp.abs(x))
     ok = jnp.all(jnp.isfinite(x0)) & (jnp.max(jnp.abs(res)) <= 1e-7 * scale) & (
         size <= 1e-6 * scale)
-    return Orbit(x0=x0, period=jnp.asarray(period), multipliers=lam,
-                 stable=ok & (jnp.max(jnp.abs(lam)) <= 1 + STABLE_TOL), converged=ok)
-
+    orbit = Orbit(x0=x0, period=jnp.asarray(period), multipliers=lam,
+                  stable=ok & (jnp.max(jnp.abs(lam)) <= 1 + STABLE_TOL), converged=ok)
+    return orbit, points
 
 def poincare(model, coef, p, x, count: int = POINCARE):
     """The states at phase 0 of ``count`` successive cycles from ``x`` (``(count, 2)``)."""
@@ -178,9 +199,9 @@ def find_orbit(model, coef, p, x_start, settle_cycles: int = 200, *,
     """
     coef = prepare(model, coef, p)  # the law and the substep maps, once
     samples, period, start = settle(model, coef, p, x_start, settle_cycles)
-    orbit = shoot(model, coef, p, start, jnp.maximum(period, 1),
-                  differentiable=differentiable)
-    return polished(model, coef, p, samples, period, start, orbit)
+    orbit, points = _shoot(model, coef, p, start, jnp.maximum(period, 1), 1e-11, 12,
+                           differentiable)
+    return polished(model, coef, p, samples, period, start, orbit, points=points)
 
 
 def settle(model, coef, p, x_start, settle_cycles: int = 200):
@@ -209,17 +230,20 @@ def settle(model, coef, p, x_start, settle_cycles: int = 200):
     return samples, jnp.where(diverged, -1, period), samples[-1]
 
 
-def polished(model, coef, p, samples, period, start, orbit: Orbit, minimal: bool = True
-             ) -> Found:
+def polished(model, coef, p, samples, period, start, orbit: Orbit, minimal: bool = True,
+             points: Array | None = None) -> Found:
     """:func:`find_orbit`'s verdict on the ``orbit`` shot from :func:`settle`'s ``start``;
     ``minimal=False`` leaves a period above 1 unreduced (:func:`minimal_period`), for a
-    caller that reduces it from Poincare points of its own."""
+    caller that reduces it from Poincare points of its own. ``points``: the states after
+    ``1 .. MAX_PERIOD`` cycles from the orbit (the shooting's, :func:`_shoot`); None: marched
+    here where the period is above 1."""
     # still settling (a multiplier near 1, close to a fold): Newton finds the orbit anyway
     period = jnp.where((period == 0) & orbit.converged & orbit.stable, 1, period)
     if minimal:
-        points = jax.lax.cond(
-            period > 1, lambda _: poincare(model, coef, p, orbit.x0, MAX_PERIOD),
-            lambda _: jnp.broadcast_to(orbit.x0, (MAX_PERIOD, 2)), None)
+        if points is None:
+            points = jax.lax.cond(
+                period > 1, lambda _: poincare(model, coef, p, orbit.x0, MAX_PERIOD),
+                lambda _: jnp.broadcast_to(orbit.x0, (MAX_PERIOD, 2)), None)
         period = jnp.where(period > 1, minimal_period(points, orbit.x0, period), period)
     none = period <= 0
     orbit = Orbit(x0=jnp.where(none, start, orbit.x0), period=period,
