@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -48,6 +49,13 @@ def test_orbit_matches_scipy_event_reference(ideal, backlash, speed, expect_back
     assert abs(np.ptp(ref[:, 0]) - ptp) < 1e-6 * ptp
 
 
+# the model and the pass are inputs (not constants of the program): both backlashes share
+# the programs
+_PASS = eqx.filter_jit(lambda nl, pre, x: sw.cycle(nl, pre, pre.p, x))
+_PASS_JAC = eqx.filter_jit(lambda nl, pre, x: jax.jacfwd(
+    lambda y: sw.cycle_map(nl, pre, pre.p, y))(x))
+
+
 @pytest.mark.parametrize("backlash", [60e-6, 8e-6])  # free flight; and back-side impacts
 def test_whole_intervals_equal_the_substep_pass(ideal, backlash):
     """Intervals and groups taken in one composed step where no switch can occur give the pass
@@ -58,9 +66,7 @@ def test_whole_intervals_equal_the_substep_pass(ideal, backlash):
 
     def run(whole):
         pre = sw.prepare(nl, coef, p, whole=whole)
-        f = jax.jit(lambda x: sw.cycle(nl, pre, p, x))
-        jac = jax.jit(jax.jacfwd(lambda x: sw.cycle_map(nl, pre, p, x)))
-        return f(x0), np.asarray(jac(x0))
+        return _PASS(nl, pre, x0), np.asarray(_PASS_JAC(nl, pre, x0))
 
     (x1, s1, st1), j1 = run(True)
     (x2, s2, st2), j2 = run(False)
