@@ -178,16 +178,19 @@ LOSSES = ("l2", "huber")
 OPTIMIZERS = ("lm", "lbfgs", "adam")
 
 
-def _per_residual_loss(r, loss: str):
-    if loss == "huber":
-        a = jnp.abs(r)
-        return jnp.where(a <= HUBER_DELTA, 0.5 * r**2, HUBER_DELTA * (a - 0.5 * HUBER_DELTA))
-    return 0.5 * r**2
+def _per_residual_loss(r, huber):
+    """``r^2 / 2``, or the Huber loss where ``huber`` (a boolean, may be traced: one compiled
+    fit serves both losses; both are finite, so the unused one adds nothing to the
+    gradient)."""
+    a = jnp.abs(r)
+    hub = jnp.where(a <= HUBER_DELTA, 0.5 * r**2, HUBER_DELTA * (a - 0.5 * HUBER_DELTA))
+    return jnp.where(huber, hub, 0.5 * r**2)
 
 
 @stored_jit(label="the optax fit")
-def _optax_minimise(problem, y0, loss: str, optimizer: str, max_steps: int, gtol: float):
-    """Minimise ``sum loss(residuals)`` with optax from ``y0 = (theta, phases, offsets)``.
+def _optax_minimise(problem, y0, huber, optimizer: str, max_steps, gtol):
+    """Minimise ``sum loss(residuals)`` with optax from ``y0 = (theta, phases, offsets)``
+    (the Huber loss where the boolean array ``huber`` is true, else least squares).
 
     Returns ``(y, steps, grad_norm)``; the offsets are optimised in units of ``scale_d``."""
     import optax
@@ -195,7 +198,7 @@ def _optax_minimise(problem, y0, loss: str, optimizer: str, max_steps: int, gtol
     def objective(z):
         theta, phases, offsets = z
         r = problem.residuals(problem.physical(theta), phases, offsets * problem.scale_d)
-        return jnp.sum(_per_residual_loss(r, loss))
+        return jnp.sum(_per_residual_loss(r, huber))
 
     theta, phases, offsets = y0
     z0 = (theta, phases, offsets / problem.scale_d)
@@ -260,7 +263,9 @@ def _solve(problem, y0, loss, optimizer, max_steps, rtol=1e-8, atol=1e-10):
                              if steps >= max_steps else "Levenberg-Marquardt: the residuals "
                              "are not finite")
         return y, steps, ok, why, (r, jac)
-    y, steps, g = _optax_minimise(problem, y0, loss, optimizer, max_steps, 1e-9)
+    # the loss, the step budget and the tolerance are inputs: one program serves them all
+    y, steps, g = _optax_minimise(problem, y0, np.asarray(loss == "huber"), optimizer,
+                                  np.asarray(max_steps), np.asarray(1e-9))
     steps, g = int(steps), float(g)
     ok = bool(g <= (1e-9 if optimizer == "lbfgs" else 1e-5))
     why = "" if ok else f"{optimizer} stopped after {steps} steps, relative gradient {g:.3g}"
