@@ -8,9 +8,10 @@ branch ends (a fold). At each speed:
 1. if the previous speed's response had no contact loss and the linear periodic steady state
    here has none either (and is stable), that linear state is the exact orbit (the nonlinear
    mesh equals the linear one where no flank unloads);
-2. otherwise Newton shooting on ``P^n(x) - x`` from the previous orbit (same period ``n``),
-   accepted if it converges to a stable orbit near the previous one (a far one means Newton
-   left the branch, as it can with coarse speed steps);
+2. otherwise Newton shooting on ``P^n(x) - x`` (same period ``n``) from the secant through the
+   two previous orbits where they lie on one branch (else from the previous orbit), accepted
+   if it converges to a stable orbit near the previous one (a far one means Newton left the
+   branch, as it can with coarse speed steps);
 3. if that fails or lands on an unstable orbit, the response is marched from the previous
    state until its transient has died, its period (1..8) read off the Poincare samples, and
    the orbit polished by shooting (:func:`~gearjax.dynamics.shooting.find_orbit`); no period:
@@ -60,6 +61,9 @@ from .sweep import grid_values
 
 DIRECTIONS = ("up", "down")
 _JUMP = 0.3  # a shot orbit further than this (relative) from the previous one is re-marched
+_SECANT = 0.05
+"""Two successive orbits closer than this (relative) lie on one branch: the next point's
+Newton starts from the secant through them."""
 CHUNK = 50  # speeds per compiled call (progress granularity)
 
 
@@ -89,12 +93,18 @@ def _line(model: NonlinearModel, coef_grid, data_out, carry, inputs, settle_cycl
     """Scan over one chunk of speeds of one line; see the module docstring."""
 
     def point(carry, inp):
-        x_prev, period_prev, on_linear, have_prev = carry
+        x_prev, period_prev, on_linear, have_prev, x_prev2, r_prev, r_prev2, have_two = carry
         r, inv_xs, b_hat, mu, zeta, speed, torque, lin_x0, lin_ok, lin_lam, lin_samples = inp
         p = Params(r=r, mu=mu, zeta=zeta, inv_xs=inv_xs, b_hat=b_hat, speed=speed,
                    torque=torque)
         use_linear = lin_ok & (on_linear | ~have_prev)
         start = jnp.where(have_prev, x_prev, lin_x0)
+        # Newton's first guess: the secant through the two previous orbits of this branch
+        # (same period, no jump between them), extrapolated in r; else the previous orbit
+        step = r_prev - r_prev2
+        t = (r - r_prev) / jnp.where(step != 0, step, 1.0)
+        secant = have_prev & have_two & (step != 0) & (t > 0) & (t <= 2)
+        guess = jnp.where(secant, x_prev + t * (x_prev - x_prev2), start)
         zero = jnp.zeros((), lin_x0.dtype)
 
         def linear(_):  # exact already: no contact switch on this orbit
@@ -129,7 +139,7 @@ def _line(model: NonlinearModel, coef_grid, data_out, carry, inputs, settle_cycl
                           stable=none, converged=none)
             k, o, samples, n, x = jax.lax.while_loop(
                 again, attempt, (jnp.asarray(0), blank, jnp.zeros((POINCARE, 2), start.dtype),
-                                 period_prev, start))
+                                 period_prev, guess))
 
             def accept(_):
                 return o.x0, o.period, o.multipliers, o.stable, jnp.asarray(1)
@@ -185,8 +195,12 @@ def _line(model: NonlinearModel, coef_grid, data_out, carry, inputs, settle_cycl
                "back": bc > 0, "force_max": jnp.max(jnp.abs(force)), "lam": jnp.abs(lam),
                "stable": stable, "how": how, "unresolved": stats.unresolved, "poincare": pts}
         # after an unbounded response, the next speed starts afresh (as if from rest)
-        new_carry = (jnp.where(found, x0, start), jnp.where(found, period, 1),
-                     ~contact_loss & found, bounded)
+        x_next = jnp.where(found, x0, start)
+        # the secant's two points: this orbit and the previous one, on one branch
+        near = jnp.max(jnp.abs(x_next - x_prev)) <= _SECANT * (1 + jnp.max(jnp.abs(x_prev)))
+        two = have_prev & found & (period == period_prev) & near
+        new_carry = (x_next, jnp.where(found, period, 1), ~contact_loss & found, bounded,
+                     x_prev, r, r_prev, two)
         return new_carry, out
 
     return jax.lax.scan(point, carry, inputs)
@@ -306,7 +320,9 @@ def nonlinear_sweep(
                 orders_ = [np.arange(n) if dirs[idir] == "up" else np.arange(n)[::-1]
                            for _, _, idir in group]
                 carry = jax.device_put((np.zeros((width, 2)), np.ones(width, int),
-                                        np.ones(width, bool), np.zeros(width, bool)), by_line)
+                                        np.ones(width, bool), np.zeros(width, bool),
+                                        np.zeros((width, 2)), np.zeros(width), np.zeros(width),
+                                        np.zeros(width, bool)), by_line)
                 parts = []
                 for c in range(n_chunks):
                     size = min(CHUNK, n - c * CHUNK)  # the last chunk is padded
