@@ -70,12 +70,15 @@ def _power_and_points(model, pre: Pass, x, period):
 
 
 @eqx.filter_jit
-def _value_and_jac(model, pre: Pass, x, period):
-    """``P^n(x)``, ``D P^n(x)`` and :func:`_power_and_points`'s states from one forward-mode
-    pass; compiled on its own, so that each Newton iteration and every solver that shoots
-    share one trace."""
+def _value_and_jac(model, pre: Pass, x, period, collect: bool = False):
+    """``P^n(x)``, ``D P^n(x)`` and (``collect``) :func:`_power_and_points`'s states, else
+    None, from one forward-mode pass; compiled on its own, so that each Newton iteration and
+    every solver that shoots share one trace."""
     def f(y):
-        out, points = _power_and_points(model, pre, y, period)
+        if collect:
+            out, points = _power_and_points(model, pre, y, period)
+        else:
+            out, points = power_map(model, pre, pre.p, y, period), None
         return out, (out, points)
 
     jac, (val, points) = jax.jacfwd(f, has_aux=True)(x)
@@ -101,18 +104,19 @@ def shoot(model: NonlinearModel, coef: SwitchingCoefficients | Pass, p: Params, 
     sweeps) no pass follows the loop: the orbit moves by the square of the last step (below
     1e-20) and the compiled program holds one copy of the map fewer.
     """
-    return _shoot(model, coef, p, x_start, period, tol, max_steps, differentiable)[0]
+    return _shoot(model, coef, p, x_start, period, tol, max_steps, differentiable, False)[0]
 
 
-def _shoot(model, coef, p, x_start, period, tol, max_steps, differentiable):
-    """:func:`shoot`, and the states after ``1 .. MAX_PERIOD`` cycles from the last Newton
-    iterate (within ``tol`` of the orbit: what :func:`polished` reads its minimal period
-    from, with no further pass over the map)."""
+def _shoot(model, coef, p, x_start, period, tol, max_steps, differentiable, collect):
+    """:func:`shoot`, and (``collect``, else None) the states after ``1 .. MAX_PERIOD``
+    cycles from the last Newton iterate (within ``tol`` of the orbit: what :func:`polished`
+    reads its minimal period from, with no further pass over the map)."""
     pre = prepare(model, coef, p)  # the law and the substep maps, once
 
     def body(c):
         x, k, _, _, _, _ = c
-        val, jac, points = _value_and_jac(model, jax.lax.stop_gradient(pre), x, period)
+        val, jac, points = _value_and_jac(model, jax.lax.stop_gradient(pre), x, period,
+                                          collect)
         dx = jnp.linalg.solve(jac - jnp.eye(2), x - val)
         return x + dx, k + 1, jnp.max(jnp.abs(dx)), jac, val - x, points
 
@@ -122,7 +126,7 @@ def _shoot(model, coef, p, x_start, period, tol, max_steps, differentiable):
 
     x_start = jax.lax.stop_gradient(x_start)
     init = (x_start, jnp.asarray(0), jnp.asarray(1e300), jnp.eye(2), jnp.zeros_like(x_start),
-            jnp.broadcast_to(x_start, (MAX_PERIOD, 2)))
+            jnp.broadcast_to(x_start, (MAX_PERIOD, 2)) if collect else None)
     x, _, size, jac, res, points = jax.lax.while_loop(cond, body, init)
     x = jax.lax.stop_gradient(x)
     if differentiable:
@@ -200,7 +204,7 @@ def find_orbit(model, coef, p, x_start, settle_cycles: int = 200, *,
     coef = prepare(model, coef, p)  # the law and the substep maps, once
     samples, period, start = settle(model, coef, p, x_start, settle_cycles)
     orbit, points = _shoot(model, coef, p, start, jnp.maximum(period, 1), 1e-11, 12,
-                           differentiable)
+                           differentiable, True)
     return polished(model, coef, p, samples, period, start, orbit, points=points)
 
 
