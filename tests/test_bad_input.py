@@ -123,3 +123,20 @@ def test_centre_distance_without_thickness_data_assumes_tight_mesh(tmp_path):
     s = gearjax.geometry_summary(pair)
     assert abs(s["backlash_m"]) < 1e-12
     assert s["operating_pressure_angle_deg"] < 25
+
+
+def test_too_slow_a_speed_names_the_slowest_that_fits(pair):
+    """A speed whose phase grid would not fit in memory is refused before anything is
+    allocated, and the message says which speeds (or sample counts) would do."""
+    from gearjax.dynamics import DTEModel, rpm
+    from gearjax.dynamics.periodic import MAX_SUBSTEPS_PER_CYCLE, make_grid
+    from gearjax.stiffness import EqualSharing
+
+    model = DTEModel(EqualSharing(pair, 2e9))
+    with pytest.raises(GearInputError) as err:
+        make_grid(model, rpm(0.001), 256, None, 0.1, 0.05)
+    text = str(err.value)
+    assert err.value.key == "speed" and "0.001" in text
+    assert f"at most {MAX_SUBSTEPS_PER_CYCLE:,} are allowed" in text
+    slowest = float(text.split("use speeds from about ")[1].split(" rpm up")[0])
+    make_grid(model, rpm(1.01 * slowest), 256, None, 0.1, 0.05)  # that speed does fit

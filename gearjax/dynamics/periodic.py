@@ -275,9 +275,9 @@ def check_substeps(model, speeds, samples_per_cycle: int, substeps: int) -> None
     raise GearInputError(
         "speed", f"{slowest_rpm:.6g}",
         f"(rpm) needs {total:,} substeps per mesh cycle (the natural frequency is "
-        f"{ratio:.4g} times the mesh frequency there); at most {MAX_SUBSTEPS_PER_CYCLE:,} fit: "
-        f"speeds from about {slowest_rpm * total / MAX_SUBSTEPS_PER_CYCLE:.4g} rpm, or fewer "
-        "samples per cycle")
+        f"{ratio:.4g} times the mesh frequency there), and at most "
+        f"{MAX_SUBSTEPS_PER_CYCLE:,} are allowed: use speeds from about "
+        f"{slowest_rpm * total / MAX_SUBSTEPS_PER_CYCLE:.4g} rpm up, or fewer samples per cycle")
 
 
 def auto_substeps(model: DTEModel, speeds, samples_per_cycle: int, mu=0.0, zeta=0.0) -> int:
