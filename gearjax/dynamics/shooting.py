@@ -145,6 +145,7 @@ def _shoot(model, coef, p, x_start, period, tol, max_steps, differentiable, coll
                   stable=ok & (jnp.max(jnp.abs(lam)) <= 1 + STABLE_TOL), converged=ok)
     return orbit, points
 
+
 def poincare(model, coef, p, x, count: int = POINCARE):
     """The states at phase 0 of ``count`` successive cycles from ``x`` (``(count, 2)``)."""
     coef = prepare(model, coef, p)  # the law and the substep maps, once
