@@ -218,6 +218,10 @@ def test_concrete_post_processing_in_numpy_traced_in_jax():
     xs = float(model.static_deflection(TORQUE))
     dte = xs * (1 + 1.5 * np.sin(2 * np.pi * tau))  # unloads (and hits the back) somewhere
     rate = np.gradient(dte) * 64 / float(model.pair.mesh_period(op.speed))
+    assert isinstance(model.slot_terms(tau)["k"], np.ndarray)  # concrete: NumPy terms
+    traced_k = jax.jit(lambda t: model.slot_terms(t)["k"])(tau)
+    assert isinstance(traced_k, jax.Array)
+    np.testing.assert_allclose(model.slot_terms(tau)["k"], traced_k, rtol=1e-14)
     drive, back = mesh_force(nl, op, tau, dte, rate)
     assert isinstance(drive, np.ndarray) and isinstance(back, np.ndarray)
     assert (drive == 0).any() and (drive > 0).any()

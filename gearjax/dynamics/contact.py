@@ -260,8 +260,8 @@ def mesh_force(model: NonlinearModel, op, tau, dte, dte_rate):
     lin = model.linear
     pair = model.pair
     tau = xp.asarray(tau)
-    d = {k: xp.asarray(v) for k, v in lin.slot_terms(tau).items()}
-    bk = {k: xp.asarray(v) for k, v in lin.slot_terms(model.mirrored_phase(tau)).items()}
+    d = lin.slot_terms(tau)  # (NumPy for concrete tau)
+    bk = lin.slot_terms(model.mirrored_phase(tau))
     kbar = xp.asarray(lin.mean_stiffness)
     c_ratio = 2 * xp.asarray(op.zeta) * xp.sqrt(pair.effective_mass / kbar)
     tc = pair.mesh_period(xp.asarray(op.speed))

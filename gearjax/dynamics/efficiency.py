@@ -163,7 +163,7 @@ def sampled_power_loss(model: DTEModel, op: Operating, tau, drive, back=None,
     xp = xnp.eager_namespace(model, op, tau, drive, back, back_tau)  # NumPy when concrete
 
     def power(loads, phases):
-        t = {k: xp.asarray(v) for k, v in model.slot_terms(xp.asarray(phases)).items()}
+        t = model.slot_terms(xp.asarray(phases))  # (NumPy for concrete phases)
         scale = xp.abs(xp.asarray(friction_signs(model, t, op.speed, op.torque)))  # Coulomb: 1
         return friction_power(model.pair, xp.asarray(op.mu), xp.asarray(op.speed),
                               scale * xp.asarray(loads), t["s"])

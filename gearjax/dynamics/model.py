@@ -28,6 +28,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
+from .. import xnp
 from ..errors import GearInputError
 from ..friction import Coulomb, FrictionLaw
 from ..stiffness import StiffnessModel, mean_stiffness
@@ -109,8 +110,13 @@ class DTEModel(eqx.Module):
 
     def slot_terms(self, tau: ArrayLike) -> dict[str, Array]:
         """Per-slot ``kappa_j``, ``sigma_j beta_j`` and profile error ``e_j``, ``de_j/dtau``
-        (one compiled call, also when called eagerly)."""
-        return _slot_terms_jit(self, jnp.asarray(tau))
+        (one compiled call, also when called eagerly). Called on concrete values, the terms
+        come back as NumPy arrays, so that what the caller computes from them runs in NumPy
+        too (no small XLA program per operation); traced, they are JAX arrays."""
+        terms = _slot_terms_jit(self, jnp.asarray(tau))
+        if xnp.eager_namespace(self, tau) is jnp:
+            return terms
+        return {k: np.asarray(v) for k, v in terms.items()}
 
     def _slot_terms(self, tau):
         pair = self.pair
