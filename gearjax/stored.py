@@ -59,7 +59,6 @@ _locks_lock = threading.Lock()
 _notice: Callable[[str], None] | None = None
 
 
-
 def notice_delay(text: str | None) -> float | None:
     """``GEARJAX_COMPILE_NOTICE_AFTER``'s seconds (default 1), None where it is not a finite
     number >= 0 (the CLI refuses it then)."""
