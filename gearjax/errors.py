@@ -24,6 +24,16 @@ class GearInputError(ValueError):
         super().__init__(f"{key}{shown}: {allowed}")
 
 
+def check_count(key: str, value: object) -> int:
+    """``value`` if it is a whole number >= 1 (a Python or NumPy integer, not a bool), else
+    a :class:`GearInputError` naming ``key``."""
+    import numbers
+
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 1:
+        raise GearInputError(key, value, "must be a whole number >= 1")
+    return int(value)
+
+
 def show_value(value: object, limit: int = 60) -> str:
     """A value as the user typed it: strings quoted, numpy scalars as plain numbers, long
     values cut to ``limit`` characters."""

@@ -16,7 +16,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .errors import GearInputError
+from .errors import GearInputError, check_count
 from .stored import stored_jit
 
 PARAMETERS = ("mu", "damping_ratio", "stiffness_scale")
@@ -300,8 +300,7 @@ def _checked_options(model, fit, start: dict, friction_scale, loss, optimizer, m
     if optimizer == "lm" and loss != "l2":
         raise GearInputError("optimizer", optimizer, f"solves least squares only; the {loss} "
                              "loss needs lbfgs or adam")
-    if isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps < 1:
-        raise GearInputError("max_steps", max_steps, "must be a whole number >= 1")
+    check_count("max_steps", max_steps)
     fit = tuple(fit)
     for name in fit:
         if name not in allowed:

@@ -55,7 +55,7 @@ from .dynamics.switching import (
     prepare,
     substeps_for,
 )
-from .errors import GearInputError
+from .errors import GearInputError, check_count
 from .stored import stored_jit
 from .sweep import grid_values
 
@@ -258,6 +258,7 @@ def nonlinear_sweep(
         Dataset with dims ``(direction, [torque_n_m], [damping_ratio], mu, speed_rpm, phase |
         order | multiplier | cycle)``; see :func:`_dataset` for the variables.
     """
+    check_count("settle_cycles", settle_cycles)
     if direction not in ("up", "down", "both"):
         raise GearInputError("--direction", direction, "must be up, down or both")
     dirs = DIRECTIONS if direction == "both" else (direction,)

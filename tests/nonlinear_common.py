@@ -18,7 +18,13 @@ TORQUE = 2000 * 4.4482216152605 * 0.0254  # N m
 M = 128
 
 
-FIND = eqx.filter_jit(sh.find_orbit)
+_FIND = eqx.filter_jit(sh.find_orbit)
+
+
+def FIND(nl, coef, p, start, settle_cycles):  # noqa: N802 (a compiled function's name)
+    """:func:`~gearjax.dynamics.shooting.find_orbit` compiled, its budget an input (one
+    program for every budget)."""
+    return _FIND(nl, coef, p, start, jnp.asarray(settle_cycles))
 CYCLE = eqx.filter_jit(sw.cycle)
 
 

@@ -204,6 +204,24 @@ def test_bad_nonlinear_input(tmp_path, args, key):
     assert not (tmp_path / "x.csv").exists()
 
 
+@pytest.mark.parametrize("budget", [0, -3, 2.5, True, "200"])
+def test_settle_budget_is_a_whole_number(ideal, budget):
+    """The settling budget of the orbit search (an input of its program, so a new budget
+    compiles nothing) is refused by name unless it is a whole number >= 1."""
+    from gearjax.dynamics.contact import Contact, back_side_phase
+    from gearjax.dynamics.nonlinear import nonlinear_response
+    from gearjax.errors import GearInputError
+    from gearjax.sweep_nonlinear import nonlinear_sweep
+
+    op = Operating(rpm(13300.0), TORQUE, 0.1, 0.05)
+    with pytest.raises(GearInputError, match="settle_cycles.*whole number >= 1"):
+        nonlinear_response(ideal, Contact(60e-6, back_side_phase(PAIR)), op, M,
+                           settle_cycles=budget)
+    with pytest.raises(GearInputError, match="settle_cycles.*whole number >= 1"):
+        nonlinear_sweep(ideal, [13300.0], mu=(0.1,), torque=(TORQUE,), backlash=60e-6,
+                        samples_per_cycle=M, progress=False, settle_cycles=budget)
+
+
 def test_concrete_post_processing_in_numpy_traced_in_jax():
     """On concrete inputs (the CLI's single point) the mesh forces, the sampled friction loss
     and the linear periodic response run in NumPy (no small XLA program per operation);

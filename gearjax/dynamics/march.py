@@ -18,7 +18,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array
 
-from ..errors import GearInputError, SolverError
+from ..errors import SolverError, check_count
 from .model import (
     DTEModel,
     Operating,
@@ -71,8 +71,7 @@ def march(model: DTEModel, op: Operating, cycles: int = 60, samples_per_cycle: i
     import diffrax
 
     check_operating(op)
-    if isinstance(cycles, bool) or not isinstance(cycles, int) or cycles < 1:
-        raise GearInputError("cycles", cycles, "must be a whole number >= 1")
+    check_count("cycles", cycles)
     xs = model.static_deflection(op.torque)
     tc = model.pair.mesh_period(op.speed)
     if initial_state is None:

@@ -12,7 +12,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array
 
-from ..errors import SolverError
+from ..errors import SolverError, check_count
 from ..stored import stored_jit
 from .contact import Contact, NonlinearModel, mesh_force, params
 from .model import DTEModel, Operating, check_operating
@@ -74,6 +74,7 @@ def nonlinear_response(model: DTEModel, contact: Contact, op: Operating,
             no start exists (the linear state is unstable and no start was given).
     """
     check_operating(op)
+    check_count("settle_cycles", settle_cycles)
     nl = NonlinearModel(model, contact)
     m = samples_per_cycle
     xs = float(model.static_deflection(np.asarray(op.torque)))  # (NumPy: no XLA programs)
@@ -100,7 +101,8 @@ def nonlinear_response(model: DTEModel, contact: Contact, op: Operating,
             x0, period, lam, stable, method = o.x0, 1, o.multipliers, True, "shooting"
             pts = np.full(16, float(o.x0[0]))
         else:
-            f = _find(nl, coef, p, x_start, settle_cycles)
+            # (the budget as an input: one program serves every --settle-cycles)
+            f = _find(nl, coef, p, x_start, np.asarray(settle_cycles, np.int64))
             fo = f.orbit
             period = int(fo.period)
             if period < 0:
