@@ -1,9 +1,12 @@
 """Parameter sweeps: periodic steady states over speed x torque x mu x zeta grids.
 
-Every point of a sweep shares the stiffness model's phase grid and the coefficients at its
+The points of a sweep share the stiffness model's phase grid and the coefficients at its
 Gauss points (computed once per torque), so a point costs one pass over one mesh cycle of 2x2
-affine maps. (The six-DOF pair gives each run of speeds that needs the same substeps its own
-grid: :mod:`gearjax.sweep_six_dof`.) Points are batched with ``vmap`` in chunks that bound
+affine maps. The substeps a speed needs fall as ``1 / speed``, so a sweep of
+:data:`_GROUP_POINTS` points or more cuts its sorted speeds into up to :data:`_MAX_GROUPS`
+runs, each with its own grid (:func:`substep_levels`; on the paper grid 3.1x less work);
+the six-DOF pair gives every run of speeds that needs the same substeps its own grid
+(:mod:`gearjax.sweep_six_dof`). Points are batched with ``vmap`` in chunks that bound
 memory, and each chunk is sharded across all JAX devices (``jax.sharding``): one code path for
 a laptop, a GPU, several GPUs, or several hosts after ``jax.distributed.initialize()``.
 
@@ -13,6 +16,7 @@ The result is an :class:`xarray.Dataset` with labelled dimensions and units (see
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Callable, Sequence
 from typing import NamedTuple
@@ -26,7 +30,12 @@ from jax.sharding import Mesh, NamedSharding, PartitionSpec
 from .dynamics.efficiency import efficiency, loss_coefficients, mean_power_loss
 from .dynamics.hunting import hunting_period
 from .dynamics.model import DTEModel, Operating, check_operating
-from .dynamics.periodic import coefficients_jit, make_grid, steady_state_and_edges
+from .dynamics.periodic import (
+    coefficients_jit,
+    make_grid,
+    steady_state_and_edges,
+    substeps_by_speed,
+)
 from .dynamics.post import order_amplitudes
 from .errors import GearInputError
 from .geometry import geometry_summary
@@ -179,16 +188,57 @@ class SpeedGroup(NamedTuple):
     solve: Callable
 
 
+_MAX_GROUPS = 3
+"""Most phase grids (each its own compiled programs) a single-DOF sweep's speeds are cut into."""
+
+_GROUP_POINTS = 2048
+"""Fewest points a single-DOF sweep needs before its speeds get more than one grid. Each grid
+compiles its own programs (about 1.3 s on a 2-core CPU, once per machine with the compilation
+cache); on the paper grid (2802 points) the three grids save about 0.5 s of every warm run."""
+
+
 def _groups(model, omega, samples_per_cycle, substeps, mus, zetas, bearings):
     if bearings is not None:
         from .sweep_six_dof import speed_groups
 
         return speed_groups(model, bearings, omega, samples_per_cycle, substeps, mus, zetas)
-    grid = make_grid(model, omega, samples_per_cycle, substeps, mus, zetas)
-    coef = coefficients_jit(model, grid)
-    loss = _loss_jit(model, coef)
-    return [SpeedGroup(slice(0, omega.size), grid.substeps,
-                       lambda *a: _batch(model, coef, loss, *a))]
+    if substeps is None:
+        need = substeps_by_speed(model, omega, samples_per_cycle, mus, zetas)
+        many = omega.size * mus.size * zetas.size >= _GROUP_POINTS
+        levels = substep_levels(need, _MAX_GROUPS if many else 1)
+    else:
+        levels = np.full(omega.size, int(substeps))
+    groups = []
+    for lo, hi in runs(levels):
+        grid = make_grid(model, omega[lo:hi], samples_per_cycle, int(levels[lo]), mus, zetas)
+        coef = coefficients_jit(model, grid)
+        loss = _loss_jit(model, coef)
+        groups.append(SpeedGroup(slice(lo, hi), grid.substeps,
+                                 lambda *a, coef=coef, loss=loss: _batch(model, coef, loss, *a)))
+    return groups
+
+
+def substep_levels(need, most: int) -> np.ndarray:
+    """Each speed's substeps ``need`` (per speed, largest first: speeds sorted up) raised to
+    one of at most ``most`` values, the largest ``max(need)``, chosen to make the sum (the
+    sweep's work) least."""
+    need = np.asarray(need, dtype=int)
+    values = np.unique(need)  # increasing
+    best, best_work = np.full_like(need, values[-1]), need.size * values[-1]
+    for k in range(1, min(most, values.size)):
+        for lower in itertools.combinations(values[:-1], k):
+            levels = np.append(lower, values[-1])
+            rounded = levels[np.searchsorted(levels, need)]
+            if rounded.sum() < best_work:
+                best, best_work = rounded, rounded.sum()
+    return best
+
+
+def runs(values) -> list[tuple[int, int]]:
+    """``(start, stop)`` of each run of equal consecutive ``values``."""
+    values = np.asarray(values)
+    cuts = [0, *(np.nonzero(values[1:] != values[:-1])[0] + 1), values.size]
+    return [(int(a), int(b)) for a, b in zip(cuts[:-1], cuts[1:], strict=True)]
 
 
 def _chunks(n_points: int, chunk_size: int, n_devices: int) -> tuple[int, int]:

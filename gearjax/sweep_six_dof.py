@@ -55,7 +55,7 @@ def speed_groups(mesh, bearings, omega, samples_per_cycle: int, substeps, mus, z
     """:class:`~gearjax.sweep.SpeedGroup` s of the sorted speeds ``omega`` (rad/s): runs of
     speeds that need the same substeps per sample, each with its grid and coefficients (one
     group with every speed where ``substeps`` is given)."""
-    from .sweep import SpeedGroup
+    from .sweep import SpeedGroup, runs
 
     model = six_dof.SixDOFModel(mesh, bearings)
     omega = np.asarray(omega, dtype=float)
@@ -66,9 +66,8 @@ def speed_groups(mesh, bearings, omega, samples_per_cycle: int, substeps, mus, z
                          for r in rate])
     else:
         need = np.full(omega.size, int(substeps))
-    cuts = [0] + [i + 1 for i in range(omega.size - 1) if need[i + 1] != need[i]] + [omega.size]
     groups = []
-    for lo, hi in zip(cuts[:-1], cuts[1:], strict=True):
+    for lo, hi in runs(need):
         grid = six_dof.make_grid(model, omega[lo:hi], samples_per_cycle, int(need[lo]))
         coef = six_dof.coefficients_jit(model, grid)
         groups.append(SpeedGroup(slice(lo, hi), int(need[lo]),

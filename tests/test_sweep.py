@@ -27,7 +27,7 @@ def model():
 
 @pytest.fixture(scope="module")
 def paper_sweep(model):
-    speeds = np.arange(1000, 15001, 50.0)
+    speeds = np.arange(1000, 15001, 10.0)  # the paper grid: 2802 points
     return sweep(model, speeds, [0.0, 0.1], [0.05], [TORQUE], progress=False)
 
 
@@ -90,6 +90,46 @@ def test_unstable_points_are_flagged():
     assert stable.tolist() == [1, 0]
     assert np.isnan(ds["dte_m"].sel(mu=0.0).values[1]).all()
     assert np.isnan(ds["dte_ptp_m"].sel(mu=0.0).values[1])
+
+
+def test_substep_levels_by_hand():
+    """Each speed's substeps raised to one of at most ``most`` values, the sum least (sums
+    worked out by hand: two levels {2, 5} give 28 against 30 for {3, 5} and 34 for {4, 5})."""
+    from gearjax.sweep import runs, substep_levels
+
+    need = [5, 5, 4, 3, 2, 2, 2, 2]
+    assert list(substep_levels(need, 1)) == [5] * 8
+    assert list(substep_levels(need, 2)) == [5, 5, 5, 5, 2, 2, 2, 2]
+    assert list(substep_levels(need, 3)) == [5, 5, 5, 3, 2, 2, 2, 2]  # 26 (ties {2, 4, 5})
+    assert list(substep_levels(need, 9)) == need
+    assert runs([5, 5, 5, 3, 2, 2]) == [(0, 3), (3, 4), (4, 6)]
+
+
+def test_speed_groups_match_one_grid(model, paper_sweep):
+    """A sweep of 2048 points or more gives its faster speeds fewer substeps (up to three
+    grids): the DTE equals one grid with the slowest speed's substeps everywhere to 1e-7 of
+    the peak-to-peak (every seventh speed), the loss to 1e-4, and a fast speed equals its
+    single-point solve; a smaller sweep keeps one grid."""
+    from gearjax.dynamics import Operating, periodic_response, rpm
+    from gearjax.dynamics.periodic import auto_substeps
+
+    groups = paper_sweep.attrs["substeps_by_speed"].split("; ")
+    assert 2 <= len(groups) <= 3, groups
+    q = [int(g.split(": ")[1]) for g in groups]
+    assert q == sorted(q, reverse=True) and q[0] == paper_sweep.attrs["substeps_per_sample"]
+    speeds = paper_sweep.speed_rpm.values
+    assert q[0] == auto_substeps(model, [rpm(speeds[0])], 256, [0.0, 0.1], [0.05])
+    some = paper_sweep.isel(speed_rpm=slice(0, None, 7))  # 201 speeds: one grid
+    one = sweep(model, some.speed_rpm.values, [0.0, 0.1], [0.05], [TORQUE], progress=False)
+    assert one.attrs["substeps_by_speed"] == f"1000-15000 rpm: {q[0]}"
+    ptp = one["dte_ptp_m"].values
+    err = np.abs(some["dte_m"].values - one["dte_m"].values).max(-1) / ptp
+    assert np.max(err) < 1e-7, np.max(err)
+    loss, loss_one = some["mesh_power_loss_w"].values[1], one["mesh_power_loss_w"].values[1]
+    assert np.max(np.abs(loss / loss_one - 1)) < 1e-4
+    single = periodic_response(model, Operating(rpm(12000.0), TORQUE, 0.1, 0.05), 256)
+    got = paper_sweep["dte_m"].sel(mu=0.1, speed_rpm=12000.0).values
+    assert np.max(np.abs(got - np.asarray(single.dte))) < 1e-9 * np.ptp(got)
 
 
 def test_chunking_does_not_change_results(model):

@@ -281,13 +281,24 @@ def check_substeps(model, speeds, samples_per_cycle: int, substeps: int) -> None
 
 
 def auto_substeps(model: DTEModel, speeds, samples_per_cycle: int, mu=0.0, zeta=0.0) -> int:
-    """Substeps per output interval for ``h |lambda|_max <= RH_MAX`` (:func:`eigen_rate`)."""
-    rate = eigen_rate(model, speeds, mu, zeta)
-    need = max(2, math.ceil(rate / (RH_MAX * samples_per_cycle)),
-               min_substeps(model.jump_phases(), samples_per_cycle))
-    need *= model.friction.substep_factor  # a law that is not smooth on its pieces
+    """Substeps per output interval for ``h |lambda|_max <= RH_MAX`` (:func:`eigen_rate`) at
+    the slowest of ``speeds``."""
+    need = int(substeps_by_speed(model, np.min(np.asarray(speeds)), samples_per_cycle, mu,
+                                 zeta)[0])
     check_substeps(model, speeds, samples_per_cycle, need)
     return need
+
+
+def substeps_by_speed(model: DTEModel, speeds, samples_per_cycle: int, mu=0.0, zeta=0.0):
+    """:func:`auto_substeps` of each speed alone (an integer array like ``speeds``): the rate
+    :func:`eigen_rate` bounds is ``r`` times a factor of the cycle, and ``r`` falls as
+    ``1 / speed``."""
+    speeds = np.atleast_1d(np.asarray(speeds, dtype=float))
+    slowest = float(np.min(speeds))
+    rate = eigen_rate(model, slowest, mu, zeta) * slowest / speeds
+    floor = max(2, min_substeps(model.jump_phases(), samples_per_cycle))
+    need = np.maximum(np.ceil(rate / (RH_MAX * samples_per_cycle)), floor).astype(int)
+    return need * model.friction.substep_factor  # a law that is not smooth on its pieces
 
 
 def check_samples_per_cycle(samples_per_cycle) -> None:
