@@ -9,6 +9,7 @@ round-off at degree 16 on pieces of 1/16 cycle or less; tested for the stiffness
 
 from __future__ import annotations
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -36,11 +37,23 @@ def coefficients(values, degree: int):
     return xnp.tensordot(t_mat, values, axes=([1], [1])).swapaxes(0, 1)
 
 
-def clenshaw(c, x):
-    """``sum_k c[..., k] T_k(x)`` by Clenshaw's recurrence (``c`` broadcast against ``x``)."""
+def clenshaw(c, x, loop: bool = False):
+    """``sum_k c[..., k] T_k(x)`` by Clenshaw's recurrence (``c`` broadcast against ``x``;
+    ``loop``: its steps in a ``fori_loop``, not unrolled: a smaller program, the same
+    arithmetic)."""
+    top = c.shape[-1] - 1
+    if loop:  # (the carry has its final shape from the start)
+        def step(i, b):
+            ck = jax.lax.dynamic_index_in_dim(c, top - i, -1, keepdims=False)
+            return 2 * x * b[0] - b[1] + ck, b[0]
+
+        zero = jnp.zeros(jnp.broadcast_shapes(jnp.shape(x), c.shape[:-1]),
+                         jnp.result_type(x, c))
+        b1, b2 = jax.lax.fori_loop(0, top, step, (zero, zero))
+        return x * b1 - b2 + c[..., 0]
     b1 = jnp.zeros_like(x)
     b2 = jnp.zeros_like(x)
-    for k in range(c.shape[-1] - 1, 0, -1):
+    for k in range(top, 0, -1):
         b1, b2 = 2 * x * b1 - b2 + c[..., k], b1
     return x * b1 - b2 + c[..., 0]
 

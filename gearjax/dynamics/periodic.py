@@ -158,14 +158,21 @@ def _matmul_aff(a, b):
             a21 * b11 + a22 * b21, a21 * b12 + a22 * b22, a21 * b13 + a22 * b23 + a23)
 
 
-def _expm_taylor(omega):
-    """``exp`` of an augmented Magnus matrix (last row zero) by Horner's Taylor polynomial."""
+def _expm_taylor(omega, loop: bool = False):
+    """``exp`` of an augmented Magnus matrix (last row zero) by Horner's Taylor polynomial
+    (``loop``: its steps in a ``fori_loop``)."""
     one, zero = jnp.ones_like(omega[0]), jnp.zeros_like(omega[0])
     eye = (one, zero, zero, zero, one, zero)
+
+    def horner(k, y):  # y -> I + omega y / k
+        return tuple(e + p / k for e, p in zip(eye, _matmul_aff(omega, y), strict=True))
+
+    if loop:
+        return jax.lax.fori_loop(0, _TAYLOR_DEGREE, lambda i, y: horner(
+            (_TAYLOR_DEGREE - i).astype(one.dtype), y), eye)
     y = eye
     for k in range(_TAYLOR_DEGREE, 0, -1):
-        prod = _matmul_aff(omega, y)
-        y = tuple(e + p / k for e, p in zip(eye, prod, strict=True))
+        y = horner(k, y)
     return y
 
 
@@ -183,14 +190,17 @@ def _magnus_step(h, c1, c2):
             half * (f1 + f2) + k * (g2 * f1 - g1 * f2))
 
 
-def substep_maps(h, c1, c2):
+def substep_maps(h, c1, c2, loop: bool = False):
     """The affine map of every substep (six arrays of shape (M, q)).
 
     Args:
         h: substep widths (M, q); c1, c2: :func:`equation_coefficients` at the two Gauss
             points of every substep.
+        loop: the Taylor polynomial's Horner steps in a loop, not unrolled (the same
+            arithmetic in a program a quarter the size: for a step taken inside a rarely
+            taken branch, where compiling it costs more than running it).
     """
-    return _expm_taylor(_magnus_step(h, c1, c2))
+    return _expm_taylor(_magnus_step(h, c1, c2), loop)
 
 
 def cycle_map(steps, every_substep: bool = False):

@@ -125,9 +125,9 @@ def switching_coefficients(model: NonlinearModel, grid: PhaseGrid, degree: int =
                                  and torque is not None)
 
 
-def _clenshaw(c, x):
+def _clenshaw(c, x, loop: bool = False):
     """``sum_k c[..., :, k] T_k(x)`` for coefficients ``c`` (..., T, K) and points ``x`` (...)."""
-    return chebyshev.clenshaw(c, jnp.asarray(x)[..., None])
+    return chebyshev.clenshaw(c, jnp.asarray(x)[..., None], loop)
 
 
 compiled_coefficients = stored_jit(switching_coefficients,
@@ -239,13 +239,16 @@ def _cycle(model: NonlinearModel, pre: Pass, x0: Array, save: bool):
     coef, p = pre.coef, pre.p
     cheb, lo, hi = coef.cheb, coef.lo, coef.hi
 
+    # (split points and the substeps of back contact or a mixed region are rare: their
+    # Chebyshev and Taylor steps run in loops, which keeps every program with a cycle smaller)
     def terms_at(tau, idx):
-        return _clenshaw(cheb[idx], (2 * tau - (lo[idx] + hi[idx])) / (hi[idx] - lo[idx]))
+        return _clenshaw(cheb[idx], (2 * tau - (lo[idx] + hi[idx])) / (hi[idx] - lo[idx]),
+                         loop=True)
 
     def flow(x, w, t1, t2, h, hb):
         c1 = region_coefficients(t1, h, hb, p, elastic)
         c2 = region_coefficients(t2, h, hb, p, elastic)
-        return _apply(substep_maps(w, c1, c2), x)
+        return _apply(substep_maps(w, c1, c2, loop=True), x)
 
     def substep(carry, inp):
         x, acc = carry
