@@ -4,7 +4,23 @@ Importing gearjax turns on JAX's float64 mode (``jax_enable_x64``): transmission
 micrometres on top of metre-scale geometry, and single precision is not enough for them.
 """
 
-import jax as _jax
+import sys as _sys
+
+try:
+    import jax as _jax
+except ValueError as _err:  # a JAX_* environment variable JAX cannot read
+    from .errors import jax_environment_error as _environment_error
+
+    _bad = _environment_error(_err)
+    if _bad is None:
+        raise
+    _argv = getattr(_sys, "orig_argv", [])
+    if _argv[1:2] and (_argv[1].rsplit("/", 1)[-1] == "gearjax"
+                       or _argv[1:3] == ["-m", "gearjax.cli"]):
+        # the CLI, which cannot catch this itself (it is importing gearjax): one line, exit 2
+        print(f"gearjax: error: {_bad}", file=_sys.stderr)
+        raise SystemExit(2) from None
+    raise _bad from None
 
 _jax.config.update("jax_enable_x64", True)
 

@@ -34,6 +34,23 @@ def check_count(key: str, value: object) -> int:
     return int(value)
 
 
+def jax_environment_error(err: ValueError) -> GearInputError | None:
+    """The :class:`GearInputError` for a ``JAX_*`` environment variable that JAX refused
+    while it was imported (``err``), naming the variable and its value; None for another
+    error."""
+    import os
+    import re
+
+    text = str(err)
+    found = (re.search(r"for JAX flag (jax_\w+)", text)
+             or re.search(r"for environment '(JAX_\w+)'", text))
+    if found is None:
+        return None
+    name = found.group(1).upper()
+    return GearInputError(name, os.environ.get(name), f"JAX cannot read it ({text}): set it "
+                          "as JAX's documentation says, or unset it")
+
+
 def show_value(value: object, limit: int = 60) -> str:
     """A value as the user typed it: strings quoted, numpy scalars as plain numbers, long
     values cut to ``limit`` characters."""

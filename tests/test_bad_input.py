@@ -1,8 +1,10 @@
 """Bad gear files: each gets a one-line error naming the key, exit status 2, no traceback."""
 
 import copy
+import os
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 from helpers import NASA_ART, standard_design, write_pair
@@ -114,6 +116,33 @@ def test_cli_usage_errors_are_one_line():
         result = _cli(*args)
         assert result.returncode == 2, args
         assert len(result.stderr.strip().splitlines()) == 1, result.stderr
+
+
+@pytest.mark.parametrize("name, value, command", [
+    ("JAX_NUM_CPU_DEVICES", "abc", "geometry"),  # JAX reads these at import
+    ("JAX_ENABLE_X64", "maybe", "geometry"),
+    ("JAX_PLATFORMS", "tpuz", "stiffness"),  # and this when it starts a backend
+])
+def test_bad_jax_environment_is_one_line(name, value, command):
+    """A JAX_* variable JAX cannot read: one line naming it and its value, exit status 2
+    (the CLI and the console script), and a GearInputError naming it from ``import
+    gearjax`` where JAX refuses it at import."""
+    env = {**os.environ, name: value}
+    args = [command, "--preset", "nasa-art", *(["--model", "ideal"] * (command != "geometry"))]
+    for cmd in ([sys.executable, "-m", "gearjax.cli"],
+                [str(Path(sys.executable).with_name("gearjax"))]):
+        result = subprocess.run([*cmd, *args], capture_output=True, text=True, timeout=120,
+                                env=env)
+        assert result.returncode == 2, result.stderr
+        lines = result.stderr.strip().splitlines()
+        assert len(lines) == 1 and f"{name} = {value!r}" in lines[0], result.stderr
+        assert "Traceback" not in result.stderr and result.stdout == ""
+    if command == "geometry":
+        result = subprocess.run([sys.executable, "-c", "import gearjax"], capture_output=True,
+                                text=True, timeout=120, env=env)
+        assert result.returncode == 1
+        assert result.stderr.strip().splitlines()[-1].startswith(
+            f"gearjax.errors.GearInputError: {name} = {value!r}: JAX cannot read it")
 
 
 def test_centre_distance_without_thickness_data_assumes_tight_mesh(tmp_path):

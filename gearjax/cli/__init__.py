@@ -132,6 +132,14 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:  # output piped into e.g. `head`: not an error of ours
         sys.stderr.close()
         return 0
+    except RuntimeError as err:
+        if "Unable to initialize backend" not in str(err):
+            raise
+        # JAX_PLATFORMS (or a broken installation) names a backend JAX cannot start
+        text = str(err).split(" (set JAX_PLATFORMS")[0].rstrip(".")
+        print(f"gearjax: error: JAX_PLATFORMS = {os.environ.get('JAX_PLATFORMS', '')!r}: "
+              f"{text}; unset it for the CPU", file=sys.stderr)
+        return 2
     finally:
         stored.set_notice(None)
     return 0
