@@ -10,7 +10,6 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 from nonlinear_common import KBAR, PAIR, TORQUE, M
-from nonlinear_common import orbit as _orbit
 from reference_impact import reference_cycles
 
 from gearjax.dynamics import DTEModel, Operating, periodic_response, rpm
@@ -41,22 +40,21 @@ def test_law_orbit_matches_scipy_event_reference(table_model, backlash, expect_b
     at their own position) against SciPy with the same table typed in NumPy: 1e-6 of the
     peak-to-peak; and it is not the Coulomb orbit."""
     speed = 13300.0
-    nl, op, coef, p, found, samples, stats = _orbit(table_model, backlash, speed, 1.0, 0.05)
-    assert int(found.orbit.period) == 1 and bool(found.orbit.stable)
-    assert float(stats.free_flight) > 0.01
-    assert (float(stats.back_contact) > 0) == expect_back
-    xs = float(table_model.static_deflection(TORQUE))
-    tc = float(table_model.pair.mesh_period(op.speed))
-    x0 = np.asarray(found.orbit.x0)
-    ref, end, _ = reference_cycles(PAIR, KBAR, TORQUE, backlash, speed, 1.0, 0.05,
-                                   (x0[0] * xs, x0[1] * xs / tc), samples_per_cycle=M,
-                                   mu_of_position=table_mu)
-    ours = np.asarray(samples[:, 0]) * xs
+    # the library's single-point path (the programs test_law_in_run_up_and_coast_down uses)
+    one = nonlinear_response(table_model, Contact(backlash, back_side_phase(PAIR)),
+                             Operating(rpm(speed), TORQUE, 1.0, 0.05), M)
+    assert one.period == 1 and one.stable
+    assert one.free_flight_fraction > 0.01
+    assert one.back_contact == expect_back
+    ours = np.asarray(one.dte)
+    start = (float(one.dte[0]), float(one.dte_rate[0]))
+    ref, end, _ = reference_cycles(PAIR, KBAR, TORQUE, backlash, speed, 1.0, 0.05, start,
+                                   samples_per_cycle=M, mu_of_position=table_mu)
     ptp = np.ptp(ours)
     assert np.max(np.abs(ref[:, 0] - ours)) < 1e-6 * ptp
-    assert abs(end[0] - x0[0] * xs) < 1e-6 * ptp  # the reference closes the orbit
-    coulomb, _, _ = reference_cycles(PAIR, KBAR, TORQUE, backlash, speed, 0.03, 0.05,
-                                     (x0[0] * xs, x0[1] * xs / tc), samples_per_cycle=M)
+    assert abs(end[0] - start[0]) < 1e-6 * ptp  # the reference closes the orbit
+    coulomb, _, _ = reference_cycles(PAIR, KBAR, TORQUE, backlash, speed, 0.03, 0.05, start,
+                                     samples_per_cycle=M)
     assert np.max(np.abs(coulomb[:, 0] - ours)) > 1e-4 * ptp  # the law matters here
 
 
@@ -120,25 +118,41 @@ def test_cli_law_runs_the_nonlinear_mesh(capsys):
 def test_continuation_carries_the_speed_into_the_law():
     """Pseudo-arclength continuation in speed with a speed-dependent law (Benedict-Kelley):
     the branch's last orbit is the orbit shot at that speed with the law evaluated there, and
-    not the one with the law frozen at the starting speed."""
+    not the one with the law frozen at the starting speed. (The start, and both shots, are
+    the library's own single-point programs on the branch's grid: one compile serves all.)"""
     import gearjax
-    from gearjax.dynamics import shooting as sh
     from gearjax.dynamics import switching as sw
-    from gearjax.dynamics.contact import params
+    from gearjax.dynamics.contact import NonlinearModel, params
     from gearjax.dynamics.continuation import continue_branch
+    from gearjax.dynamics.nonlinear import _shoot
 
     law = make_law("benedict-kelley", gearjax.load_preset("nasa-art").friction_lubricant())
     model = DTEModel(EqualSharing(PAIR, KBAR), friction=law)
-    nl, op, coef, p, found, samples, stats = _orbit(model, 60e-6, 14000.0, 1.5, 0.05)
-    branch = continue_branch(model, nl.contact, op, 12500.0, found.orbit.x0,
-                             samples_per_cycle=M, slowest_rpm=6000.0, max_points=12)
+    contact = Contact(60e-6, back_side_phase(PAIR))
+    nl = NonlinearModel(model, contact)
+    op = Operating(rpm(14000.0), TORQUE, 1.5, 0.05)
+    start = nonlinear_response(model, contact, op, M)
+    assert start.method == "shooting"
+    # the grid nonlinear_response used at 14000 rpm is the branch's (slowest 12500 rpm)
+    q = sw.substeps_for(nl, [op.speed], [op.zeta], M)
+    assert q == sw.substeps_for(nl, [rpm(12500.0)], [op.zeta], M)
+    xs = float(model.static_deflection(TORQUE))
+    tc = float(model.pair.mesh_period(op.speed))
+    x_start = (float(start.dte[0]) / xs, float(start.dte_rate[0]) * tc / xs)
+    branch = continue_branch(model, contact, op, 12500.0, x_start, samples_per_cycle=M,
+                             slowest_rpm=12500.0, max_points=12)
     end = float(branch.speed_rpm[-1])
     assert end < 13200.0
     at_end = params(nl, Operating(rpm(end), TORQUE, 1.5, 0.05))
-    x_end = jnp.asarray(branch.x0[-1])
-    right = sh.shoot(nl, coef, at_end, x_end)
-    frozen = sw.at_operating_point(nl, coef, p)  # the law at 14000 rpm
-    wrong = sh.shoot(nl, frozen, at_end, x_end)
+    x_end = np.asarray(branch.x0[-1])  # (NumPy, as nonlinear_response passes its start)
+    grid = sw.make_switching_grid(nl, M, q)
+
+    def shot(law_rpm):  # the orbit at the end speed, the law evaluated at law_rpm
+        coef = sw.compiled_coefficients(nl, grid, speed=jnp.asarray(rpm(law_rpm)),
+                                        torque=jnp.asarray(TORQUE))
+        return _shoot(nl, coef, at_end, x_end, 1)
+
+    right, wrong = shot(end), shot(14000.0)
     assert bool(right.converged) and bool(wrong.converged)
     err = float(jnp.max(jnp.abs(right.x0 - x_end)))
     gap = float(jnp.max(jnp.abs(wrong.x0 - x_end)))
