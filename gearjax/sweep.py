@@ -197,6 +197,11 @@ compiles its own programs (about 1.3 s on a 2-core CPU, once per machine with th
 cache); on the paper grid (2802 points) the three grids save about 0.5 s of every warm run."""
 
 
+_CANDIDATES = 64
+"""Most levels :func:`substep_levels` tries (geometrically spaced where the needs take more
+values), which bounds its search to a few thousand combinations."""
+
+
 def _groups(model, omega, samples_per_cycle, substeps, mus, zetas, bearings):
     if bearings is not None:
         from .sweep_six_dof import speed_groups
@@ -224,6 +229,9 @@ def substep_levels(need, most: int) -> np.ndarray:
     sweep's work) least."""
     need = np.asarray(need, dtype=int)
     values = np.unique(need)  # increasing
+    if values.size > _CANDIDATES:  # (very slow speeds: thousands of distinct needs)
+        values = np.unique(np.geomspace(values[0], values[-1], _CANDIDATES).round()
+                           .astype(int).clip(values[0], values[-1]))
     best, best_work = np.full_like(need, values[-1]), need.size * values[-1]
     for k in range(1, min(most, values.size)):
         for lower in itertools.combinations(values[:-1], k):

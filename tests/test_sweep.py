@@ -103,6 +103,12 @@ def test_substep_levels_by_hand():
     assert list(substep_levels(need, 3)) == [5, 5, 5, 3, 2, 2, 2, 2]  # 26 (ties {2, 4, 5})
     assert list(substep_levels(need, 9)) == need
     assert runs([5, 5, 5, 3, 2, 2]) == [(0, 3), (3, 4), (4, 6)]
+    # thousands of distinct needs (very slow speeds): a bounded search, still every speed
+    # at least its need and the slowest's kept
+    many = np.maximum(2, np.ceil(20000.0 / np.arange(1, 15001))).astype(int)
+    levels = substep_levels(many, 3)
+    assert np.all(levels >= many) and levels[0] == many[0] and np.unique(levels).size == 3
+    assert levels.sum() < 0.01 * many.size * many[0]
 
 
 def test_speed_groups_match_one_grid(model, paper_sweep):

@@ -303,6 +303,7 @@ def substeps_by_speed(model: DTEModel, speeds, samples_per_cycle: int, mu=0.0, z
     """:func:`auto_substeps` of each speed alone (an integer array like ``speeds``): the rate
     :func:`eigen_rate` bounds is ``r`` times a factor of the cycle, and ``r`` falls as
     ``1 / speed``."""
+    check_samples_per_cycle(samples_per_cycle)
     speeds = np.atleast_1d(np.asarray(speeds, dtype=float))
     slowest = float(np.min(speeds))
     rate = eigen_rate(model, slowest, mu, zeta) * slowest / speeds
