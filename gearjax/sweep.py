@@ -194,7 +194,9 @@ _MAX_GROUPS = 3
 _GROUP_POINTS = 2048
 """Fewest points a single-DOF sweep needs before its speeds get more than one grid. Each grid
 compiles its own programs (about 1.3 s on a 2-core CPU, once per machine with the compilation
-cache); on the paper grid (2802 points) the three grids save about 0.5 s of every warm run."""
+cache) and loads them in every new process; on the paper grid (2802 points) the three grids
+make each further sweep in a process 2.7x faster (0.28 s against 0.80 s), and a fresh CLI run
+about as fast as one grid (``experiments/benchmarks/RESULTS.md``)."""
 
 
 _CANDIDATES = 64
