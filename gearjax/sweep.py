@@ -31,7 +31,7 @@ from .dynamics.efficiency import efficiency, loss_coefficients, mean_power_loss
 from .dynamics.hunting import hunting_period
 from .dynamics.model import DTEModel, Operating, check_operating
 from .dynamics.periodic import (
-    coefficients_jit,
+    cycle_coefficients,
     make_grid,
     steady_state_and_edges,
     substeps_by_speed,
@@ -65,7 +65,12 @@ def _batch(model: DTEModel, coef, loss, speed, torque, mu, zeta, orders: int):
     }
 
 
-_loss_jit = stored_jit(loss_coefficients, label="the friction loss coefficients")
+@stored_jit(label="the linear sweep's cycle coefficients")
+def _grid_terms(model: DTEModel, grid):
+    """A grid's :func:`~gearjax.dynamics.periodic.cycle_coefficients` and the friction loss
+    coefficients from them: one program per grid (each speed group has its own grid)."""
+    coef = cycle_coefficients(model, grid)
+    return coef, loss_coefficients(model, coef)
 
 
 def grid_values(speed_rpm, mu, damping_ratio, torque):
@@ -218,8 +223,7 @@ def _groups(model, omega, samples_per_cycle, substeps, mus, zetas, bearings):
     groups = []
     for lo, hi in runs(levels):
         grid = make_grid(model, omega[lo:hi], samples_per_cycle, int(levels[lo]), mus, zetas)
-        coef = coefficients_jit(model, grid)
-        loss = _loss_jit(model, coef)
+        coef, loss = _grid_terms(model, grid)
         groups.append(SpeedGroup(slice(lo, hi), grid.substeps,
                                  lambda *a, coef=coef, loss=loss: _batch(model, coef, loss, *a)))
     return groups
