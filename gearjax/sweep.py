@@ -123,6 +123,10 @@ def sweep(
         orders: mesh orders ``1 .. orders`` reported.
         chunk_size: points per batch (bounds memory: about 100 kB per point at the default
             grid); rounded up to a multiple of the device count.
+        substeps: substeps per sample at every speed (default: what ``h |lambda|_max <= 0.05``
+            asks at the slowest speed, or, for a single-DOF sweep of 2048 points or more, at
+            the slowest speed of each of up to three speed groups: :func:`substep_levels`;
+            the ``substeps_by_speed`` attribute lists them).
         devices: devices to shard over (default all of ``jax.devices()``).
         bearings: :class:`~gearjax.dynamics.six_dof.Bearings` for the six-DOF pair
             (translations along and off the line of action); ``None``: the single-DOF model.
