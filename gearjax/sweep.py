@@ -207,7 +207,6 @@ cache) and loads them in every new process; on the paper grid (2802 points) the 
 make each further sweep in a process 2.7x faster (0.28 s against 0.80 s), and a fresh CLI run
 about as fast as one grid (``experiments/benchmarks/RESULTS.md``)."""
 
-
 _CANDIDATES = 64
 """Most levels :func:`substep_levels` tries (geometrically spaced where the needs take more
 values), which bounds its search to a few thousand combinations."""

@@ -28,6 +28,7 @@ from .. import chebyshev, xnp
 from ..errors import GearInputError, SolverError, UnstableError
 from ..stored import stored_jit
 from .grid import PhaseGrid, build_grid, min_substeps
+from .linear_cycle import substeps_for_rate
 from .model import (
     DTEModel,
     Operating,
@@ -308,7 +309,8 @@ def substeps_by_speed(model: DTEModel, speeds, samples_per_cycle: int, mu=0.0, z
     slowest = float(np.min(speeds))
     rate = eigen_rate(model, slowest, mu, zeta) * slowest / speeds
     floor = max(2, min_substeps(model.jump_phases(), samples_per_cycle))
-    need = np.maximum(np.ceil(rate / (RH_MAX * samples_per_cycle)), floor).astype(int)
+    need = np.array([substeps_for_rate(float(r), samples_per_cycle, floor, RH_MAX)
+                     for r in rate])
     return need * model.friction.substep_factor  # a law that is not smooth on its pieces
 
 

@@ -29,6 +29,8 @@ MAX_PERIOD = 8
 POINCARE = 2 * MAX_PERIOD  # Poincare samples kept after the transient
 STABLE_TOL = 1e-7  # |lambda| above 1 + this is unstable
 _PERIOD_TOL = 1e-6  # Poincare samples repeating to this (over the DTE scale) have that period
+NEWTON_TOL = 1e-11  # shooting's step tolerance, relative to the state
+NEWTON_STEPS = 12  # and its most Newton iterations
 UNBOUNDED = 1e3
 """A settled response reaching this many static deflections has no bounded steady state: its
 amplitude grows through the back-side impacts (the multipliers of the orbit it left exceed 1).
@@ -86,7 +88,7 @@ def _value_and_jac(model, pre: Pass, x, period, collect: bool = False):
 
 
 def shoot(model: NonlinearModel, coef: SwitchingCoefficients | Pass, p: Params, x_start: Array,
-          period=1, *, tol: float = 1e-11, max_steps: int = 12,
+          period=1, *, tol: float = NEWTON_TOL, max_steps: int = NEWTON_STEPS,
           differentiable: bool = True) -> Orbit:
     """Newton on ``P^period(x) - x`` from ``x_start``; jittable, ``period`` may be traced.
 
@@ -204,8 +206,8 @@ def find_orbit(model, coef, p, x_start, settle_cycles: int = 200, *,
     """
     coef = prepare(model, coef, p)  # the law and the substep maps, once
     samples, period, start = settle(model, coef, p, x_start, settle_cycles)
-    orbit, points = _shoot(model, coef, p, start, jnp.maximum(period, 1), 1e-11, 12,
-                           differentiable, True)
+    orbit, points = _shoot(model, coef, p, start, jnp.maximum(period, 1), NEWTON_TOL,
+                           NEWTON_STEPS, differentiable, True)
     return polished(model, coef, p, samples, period, start, orbit, points=points)
 
 
