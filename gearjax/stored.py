@@ -204,7 +204,11 @@ def stored_jit(fun: Callable | None = None, *, label: str | None = None) -> Call
     results may be arrays, Python numbers, tuples, lists, dicts and equinox modules. ``fun``
     must be a function of gearjax's own (elsewhere this is plain ``filter_jit``). ``label``
     names the program in the compile notices (default: the function's name);
-    ``@stored_jit(label=...)`` decorates with one."""
+    ``@stored_jit(label=...)`` decorates with one.
+
+    The result has ``precompile(*args, **kwargs)``: the first call's loading or tracing and
+    its compile, for arguments of the call's shapes and placement, without running it; a
+    caller runs it in a thread beside other work, and joins the thread before the call."""
     if fun is None:
         return functools.partial(stored_jit, label=label)
     jitted = eqx.filter_jit(fun)
@@ -214,13 +218,13 @@ def stored_jit(fun: Callable | None = None, *, label: str | None = None) -> Call
     name = f"{fun.__module__}.{fun.__qualname__}:{code.co_firstlineno}"  # (lambdas apart)
     label = label or fun.__name__.strip("_").replace("_", " ")
 
-    @functools.wraps(fun)
-    def call(*args, **kwargs):
+    def first(args, kwargs, run: bool):
+        """A call (``run``), or its program made ready without running it."""
         if _folder is None and _notice is None:
-            return jitted(*args, **kwargs)
+            return jitted(*args, **kwargs) if run else _ready(None, (), jitted, args, kwargs)
         found = _key(name, (args, kwargs))
         if found is None:
-            return jitted(*args, **kwargs)
+            return jitted(*args, **kwargs) if run else _ready(None, (), jitted, args, kwargs)
         key, leaves, committed = found
         if key not in _loaded:
             # the first call of a key, one thread at a time: threads that need the same
@@ -232,18 +236,48 @@ def stored_jit(fun: Callable | None = None, *, label: str | None = None) -> Call
                     with _Announced(label) if entry is None else contextlib.nullcontext():
                         if entry is None and _folder is not None:
                             entry = _export(fun, (args, kwargs), leaves, key)
+                        if not run:
+                            _loaded[key] = _ready(entry, leaves, jitted, args, kwargs)
+                            return None
                         results, _loaded[key] = _run(entry, leaves, committed, jitted, args,
                                                      kwargs)
                     return results
+        if not run:
+            return None
         results, _loaded[key] = _run(_loaded[key], leaves, committed, jitted, args, kwargs)
         return results
 
+    @functools.wraps(fun)
+    def call(*args, **kwargs):
+        return first(args, kwargs, True)
+
+    def precompile(*args, **kwargs) -> None:
+        """Load or trace, and compile, the program for these arguments without running it,
+        so that a later call with arguments of the same shapes and placement only runs.
+        Safe in a thread beside other work: XLA compiles without holding Python's lock."""
+        first(args, kwargs, False)
+
+    call.precompile = precompile
     return call
 
 
 def _first_call_lock(key: str) -> threading.Lock:
     with _locks_lock:
         return _locks.setdefault(key, threading.Lock())
+
+
+def _ready(entry, leaves, jitted, args, kwargs):
+    """:func:`_run` without running: the stored program ``entry`` compiled for ``leaves``
+    (kept by JAX for the next call), else the plain jit compiled for ``args``; the entry to
+    keep, as :func:`_run` gives it."""
+    if entry is not None:
+        try:
+            entry[0].lower(*leaves).compile()
+            return entry
+        except Exception:  # as in _run: the plain jit then
+            pass
+    jitted.lower(*args, **kwargs).compile()
+    return None
 
 
 def _run(entry, leaves, committed, jitted, args, kwargs):

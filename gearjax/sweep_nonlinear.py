@@ -19,12 +19,14 @@ branch ends (a fold). At each speed:
 
 The scans over speed are compiled once and run per (torque, zeta, mu, direction) line, in
 chunks of speeds for progress output; the linear states of all points come from one batched
-solve (:mod:`gearjax.sweep`).
+solve (:mod:`gearjax.sweep`). The scan's program, the sweep's longest compile (or, from the
+caches, its longest load), is made ready in a thread while those linear states are solved.
 """
 
 from __future__ import annotations
 
 import math
+import threading
 from collections.abc import Callable, Sequence
 
 import equinox as eqx
@@ -289,20 +291,9 @@ def nonlinear_sweep(
 
             # (the forces read the stiffness and error blocks only: any speed serves a law)
             data_out = nl.slot_data(jnp.arange(m) / m, float(omega[0]), float(t))
-            lgrid = make_grid(lin, omega, m, None, mus, zetas)
-            lcoef = coefficients_jit(lin, lgrid)
-            r = np.asarray(lin.frequency_ratio(omega))
             inv_xs = 1.0 / float(lin.static_deflection(t))
             b_hat = float(contact.backlash) * inv_xs
             n = speeds.size
-            linear = {}
-            for iz, z in enumerate(zetas):
-                for im, mu_v in enumerate(mus):
-                    xi, dxi, lam, ok = (np.asarray(a) for a in _linear_states(
-                        lin, lcoef, jnp.asarray(omega), jnp.full(n, t), jnp.full(n, mu_v),
-                        jnp.full(n, z)))
-                    linear[iz, im] = (xi, np.stack([xi[:, 0], dxi[:, 0]], -1),
-                                      np.stack([xi, dxi], -1), ok & (xi.min(-1) > 0), lam)
             keys = [(iz, im, idir) for idir in range(len(dirs)) for iz in range(zetas.size)
                     for im in range(mus.size)]
             # independent lines side by side, one per device (each a sequential scan); lines
@@ -315,15 +306,28 @@ def nonlinear_sweep(
             shared, budget = jax.device_put(
                 ((nl, coef, data_out), np.asarray(settle_cycles, np.int64)),
                 NamedSharding(mesh, PartitionSpec()))
+            # the scan's program (its longest compile) is made ready in a thread while the
+            # linear states are solved: inputs of the shapes and placement of every chunk's
+            ahead = _precompile(*shared, _start(width, by_line),
+                                jax.device_put(_blank_chunk(width, m), by_line), budget, mesh)
+            lgrid = make_grid(lin, omega, m, None, mus, zetas)
+            lcoef = coefficients_jit(lin, lgrid)
+            r = np.asarray(lin.frequency_ratio(omega))
+            linear = {}
+            for iz, z in enumerate(zetas):
+                for im, mu_v in enumerate(mus):
+                    xi, dxi, lam, ok = (np.asarray(a) for a in _linear_states(
+                        lin, lcoef, jnp.asarray(omega), jnp.full(n, t), jnp.full(n, mu_v),
+                        jnp.full(n, z)))
+                    linear[iz, im] = (xi, np.stack([xi[:, 0], dxi[:, 0]], -1),
+                                      np.stack([xi, dxi], -1), ok & (xi.min(-1) > 0), lam)
+            ahead.join()
             for g in range(0, len(keys), width):
                 real = keys[g:g + width]
                 group = real + real[-1:] * (width - len(real))  # padded with the last line
                 orders_ = [np.arange(n) if dirs[idir] == "up" else np.arange(n)[::-1]
                            for _, _, idir in group]
-                carry = jax.device_put((np.zeros((width, 2)), np.ones(width, int),
-                                        np.ones(width, bool), np.zeros(width, bool),
-                                        np.zeros((width, 2)), np.zeros(width), np.zeros(width),
-                                        np.zeros(width, bool)), by_line)
+                carry = _start(width, by_line)
                 parts = []
                 for c in range(n_chunks):
                     size = min(CHUNK, n - c * CHUNK)  # the last chunk is padded
@@ -365,6 +369,37 @@ def nonlinear_sweep(
             arr[key] = v
         stacked[k] = arr
     return _dataset(first, stacked, dirs, torques, zetas, mus, speeds, m, orders)
+
+
+def _start(width: int, placement):
+    """The scan's carry before the first speed of each line (no previous orbit)."""
+    return jax.device_put((np.zeros((width, 2)), np.ones(width, int), np.ones(width, bool),
+                           np.zeros(width, bool), np.zeros((width, 2)), np.zeros(width),
+                           np.zeros(width), np.zeros(width, bool)), placement)
+
+
+def _blank_chunk(width: int, m: int) -> tuple:
+    """Zeros of the types and shapes of one chunk's inputs (``width`` lines): r, 1 / x_s,
+    b_hat, mu, zeta, speed, torque, and the linear x0, stable, multipliers and samples."""
+    real = np.zeros((width, CHUNK), jnp.result_type(float))
+    return (real,) * 7 + (np.zeros((width, CHUNK, 2), real.dtype),
+                          np.zeros((width, CHUNK), bool),
+                          np.zeros((width, CHUNK, 2), jnp.result_type(complex)),
+                          np.zeros((width, CHUNK, m, 2), real.dtype))
+
+
+def _precompile(*args):
+    """:func:`_lines_jit`'s program for ``args`` made ready in a started thread (join it
+    before the first call). A failure there is left to the call, which reports it."""
+    def work():
+        try:
+            _lines_jit.precompile(*args)
+        except Exception:
+            pass
+
+    thread = threading.Thread(target=work, name="gearjax-precompile", daemon=True)
+    thread.start()
+    return thread
 
 
 def _progress(enabled, total):

@@ -33,6 +33,29 @@ def bistable(ideal):
                            samples_per_cycle=M, progress=False, settle_cycles=150)
 
 
+def test_the_speed_scan_is_made_ready_ahead_for_the_calls(ideal, monkeypatch):
+    """The program the sweep compiles in a thread beside its linear states
+    (``precompile``) is the one its chunks call: one key for all of them, so that nothing
+    is traced or compiled twice."""
+    import gearjax.stored as stored
+    from gearjax.sweep_nonlinear import nonlinear_sweep
+
+    keys = []
+    real = stored._key
+
+    def recorded(name, args):
+        found = real(name, args)
+        if "sweep_nonlinear._lines" in name:
+            keys.append(None if found is None else found[0])
+        return found
+
+    monkeypatch.setattr(stored, "_key", recorded)
+    nonlinear_sweep(ideal, [11000.0, 12000.0], mu=(0.1,), torque=(TORQUE,), backlash=60e-6,
+                    samples_per_cycle=M, progress=False, settle_cycles=150)
+    assert len(keys) >= 3  # the thread's and two lines' calls
+    assert len(set(keys)) == 1 and keys[0] is not None
+
+
 def test_run_up_and_coast_down_differ_where_bistable(bistable):
     """Softening: the coast-down stays on the impacting branch far below the speed where the
     run-up leaves the no-impact branch; at 11000-12000 rpm both orbits are stable."""

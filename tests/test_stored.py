@@ -206,3 +206,47 @@ def test_a_slow_first_compile_is_announced(store, monkeypatch):
     assert notices[2:] == ["compiling another (first use of these settings and shapes) ...",
                            notices[3]] and notices[3].startswith("compiled another in ")
     stored.set_notice(None)
+
+
+def _traced_once_per_shape(a, x):
+    _TRACES.append(x.shape)
+    return a * jnp.sin(x)
+
+
+_TRACES: list = []
+_traced_once_per_shape.__module__ = "gearjax.tests_stand_in"
+
+
+@pytest.mark.parametrize("with_store", [True, False])
+def test_precompile_leaves_the_call_only_to_run(tmp_path, monkeypatch, with_store):
+    """``precompile`` traces (or loads) and compiles; the call after it with arguments of the
+    same shapes neither traces nor compiles, and gives what a plain call gives; with the store
+    on and off (a library user's script)."""
+    from jax._src.dispatch import BACKEND_COMPILE_EVENT
+
+    monkeypatch.setattr(stored, "_folder", tmp_path if with_store else None)
+    monkeypatch.setattr(stored, "_loaded", {})
+    monkeypatch.setattr(stored, "_notice", None)
+    compiles = []
+
+    def listener(event, duration, **_):
+        if event == BACKEND_COMPILE_EVENT:
+            compiles.append(duration)
+
+    jax.monitoring.register_event_duration_secs_listener(listener)
+    _TRACES.clear()
+    fun = stored.stored_jit(_traced_once_per_shape)
+    a, x = jnp.asarray(1.5), jnp.linspace(0.0, 2.0, 41)
+    a, x = jax.block_until_ready((a, x))  # (their own small programs run before the count)
+    try:
+        assert fun.precompile(a, x) is None
+        assert _TRACES == [(41,)] and len(compiles) >= 1
+        before = len(compiles)
+        got = fun(a, x)
+        assert _TRACES == [(41,)] and len(compiles) == before  # ran only
+    finally:
+        jax.monitoring.unregister_event_duration_listener(listener)
+    np.testing.assert_allclose(np.asarray(got), 1.5 * np.sin(np.linspace(0.0, 2.0, 41)),
+                               rtol=1e-15)
+    fun(a, jnp.linspace(0.0, 2.0, 9))  # another shape is a first call of its own
+    assert _TRACES == [(41,), (9,)]
