@@ -47,7 +47,7 @@ from .dynamics.shooting import (
     minimal_period,
     polished,
     settle,
-    shoot,
+    shoot_sampled,
 )
 from .dynamics.switching import (
     CycleStats,
@@ -126,12 +126,12 @@ def _line(model: NonlinearModel, coef_grid, data_out, carry, inputs, settle_cycl
                 return o.converged & o.stable & (near | ~have_prev)
 
             def attempt(c):
-                k, _, samples, n, x = c
+                k, _, samples, n, x, _ = c
                 samples, n, x = jax.lax.cond(
                     k == 1, lambda _: settle(model, coef, p, start, settle_cycles),
                     lambda _: (samples, n, x), None)
-                o = shoot(model, coef, p, x, jnp.maximum(n, 1), differentiable=False)
-                return k + 1, o, samples, n, x
+                o, _, seen = shoot_sampled(model, coef, p, x, jnp.maximum(n, 1))
+                return k + 1, o, samples, n, x, seen
 
             def again(c):
                 return (c[0] == 0) | ((c[0] == 1) & ~accepted(c[1]))
@@ -139,9 +139,10 @@ def _line(model: NonlinearModel, coef_grid, data_out, carry, inputs, settle_cycl
             none = jnp.asarray(False)
             blank = Orbit(x0=start, period=period_prev, multipliers=jnp.zeros(2, complex),
                           stable=none, converged=none)
-            k, o, samples, n, x = jax.lax.while_loop(
+            k, o, samples, n, x, seen = jax.lax.while_loop(
                 again, attempt, (jnp.asarray(0), blank, jnp.zeros((POINCARE, 2), start.dtype),
-                                 period_prev, guess))
+                                 period_prev, guess,
+                                 (lin_samples, CycleStats(zero, zero, zero, zero))))
 
             def accept(_):
                 return o.x0, o.period, o.multipliers, o.stable, jnp.asarray(1)
@@ -153,12 +154,14 @@ def _line(model: NonlinearModel, coef_grid, data_out, carry, inputs, settle_cycl
                         jnp.asarray(2))
 
             x0, period, lam, stable, how = jax.lax.cond(k == 2, march, accept, None)
-            # one pass over the orbit's cycles (MAX_PERIOD of them where the period is above 1
-            # or none was found): the Poincare points that reduce the period, and each
-            # cycle's extremes and contact counts, so the program holds one copy of the
-            # sampled cycle and none of the bare cycle map for this
+            # a converged period-1 orbit: its samples and counts are those of Newton's last
+            # pass (within its step tolerance, relative 1e-11, of the orbit). Else one pass
+            # over the orbit's cycles (MAX_PERIOD of them where the period is above 1 or none
+            # was found): the Poincare points that reduce the period, and each cycle's
+            # extremes and contact counts
+            shot = (period == 1) & (o.period == 1) & o.converged
             single = (period == 1) | (period < 0)
-            count = jnp.where(single, 1, MAX_PERIOD)
+            count = jnp.where(shot, 0, jnp.where(single, 1, MAX_PERIOD))
 
             def body(i, c):  # the first cycle's samples, every cycle's end state and extremes
                 x, s0, st0, pts, lo, hi, ff, bc = c
@@ -171,8 +174,7 @@ def _line(model: NonlinearModel, coef_grid, data_out, carry, inputs, settle_cycl
                         bc.at[i].set(st.back_contact))
 
             flat = jnp.zeros(MAX_PERIOD, zero.dtype)
-            init = (x0, lin_samples, CycleStats(zero, zero, zero, zero),
-                    jnp.broadcast_to(x0, (MAX_PERIOD, 2)), flat, flat, flat, flat)
+            init = (x0, *seen, jnp.broadcast_to(x0, (MAX_PERIOD, 2)), flat, flat, flat, flat)
             _, samples, stats, pts, lo, hi, ff, bc = jax.lax.fori_loop(0, count, body, init)
             pts = jnp.where(single, jnp.broadcast_to(x0, (MAX_PERIOD, 2)), pts)
             period = jnp.where(period > 1, minimal_period(pts, x0, period), period)

@@ -49,6 +49,26 @@ def test_orbit_matches_scipy_event_reference(ideal, backlash, speed, expect_back
     assert abs(np.ptp(ref[:, 0]) - ptp) < 1e-6 * ptp
 
 
+_SHOOT_SAMPLED = eqx.filter_jit(sh.shoot_sampled)
+
+
+@pytest.mark.parametrize("backlash", [60e-6, 8e-6])  # free flight; and back-side impacts
+def test_newtons_last_pass_is_the_orbits_pass(ideal, backlash):
+    """What the sweeps report of a period-1 orbit without a further pass over the cycle: the
+    samples and counts of Newton's last evaluation (``shoot_sampled``) are the orbit's own,
+    from a start 1 % off it."""
+    nl, _, coef, p, found, samples, stats = _orbit(ideal, backlash, 13300.0, 0.1, 0.05)
+    orbit, _, (seen, seen_stats) = _SHOOT_SAMPLED(nl, coef, p, found.orbit.x0 * 1.01)
+    assert bool(orbit.converged) and int(orbit.period) == 1
+    scale = 1 + float(jnp.max(jnp.abs(found.orbit.x0)))
+    assert float(jnp.max(jnp.abs(orbit.x0 - found.orbit.x0))) < 1e-10 * scale
+    ptp = float(jnp.ptp(samples[:, 0]))
+    assert float(jnp.max(jnp.abs(seen - samples))) < 1e-9 * ptp
+    assert abs(float(seen_stats.free_flight) - float(stats.free_flight)) < 1e-9
+    assert abs(float(seen_stats.back_contact) - float(stats.back_contact)) < 1e-9
+    assert int(seen_stats.switches) == int(stats.switches) > 0
+
+
 # the model and the pass are inputs (not constants of the program): both backlashes share
 # the programs
 _PASS = eqx.filter_jit(lambda nl, pre, x: sw.cycle(nl, pre, pre.p, x))

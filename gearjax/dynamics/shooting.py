@@ -23,7 +23,15 @@ import jax.numpy as jnp
 from jaxtyping import Array
 
 from .contact import NonlinearModel, Params
-from .switching import Pass, SwitchingCoefficients, advance, cycle_map, prepare
+from .switching import (
+    CycleStats,
+    Pass,
+    SwitchingCoefficients,
+    advance,
+    cycle,
+    cycle_map,
+    prepare,
+)
 
 MAX_PERIOD = 8
 POINCARE = 2 * MAX_PERIOD  # Poincare samples kept after the transient
@@ -71,20 +79,42 @@ def _power_and_points(model, pre: Pass, x, period):
     return jax.lax.fori_loop(0, period, body, (x, jnp.broadcast_to(x, (MAX_PERIOD, 2))))
 
 
+def _power_and_first(model, pre: Pass, x, period):
+    """``P^n(x)``, and the samples and :class:`~gearjax.dynamics.switching.CycleStats` of
+    the first of those cycles (no derivatives: what a sweep reports of a period-1 orbit)."""
+    def body(k, c):
+        y, samples, stats = c
+        y, s, st = cycle(model, pre, pre.p, y)
+        first = k == 0
+        samples = jnp.where(first, jax.lax.stop_gradient(s), samples)
+        stats = jax.tree_util.tree_map(lambda a, b: jnp.where(first, a, b),
+                                       jax.lax.stop_gradient(st), stats)
+        return y, samples, stats
+
+    zero = jnp.zeros((), x.dtype)
+    blank = (jnp.zeros((pre.coef.grid.samples_per_cycle, 2), x.dtype),
+             CycleStats(zero, zero, zero, zero))
+    y, samples, stats = jax.lax.fori_loop(0, period, body, (x, *blank))
+    return y, (samples, stats)
+
+
 @eqx.filter_jit
-def _value_and_jac(model, pre: Pass, x, period, collect: bool = False):
-    """``P^n(x)``, ``D P^n(x)`` and (``collect``) :func:`_power_and_points`'s states, else
-    None, from one forward-mode pass; compiled on its own, so that each Newton iteration and
-    every solver that shoots share one trace."""
+def _value_and_jac(model, pre: Pass, x, period, collect: bool = False, sampled: bool = False):
+    """``P^n(x)``, ``D P^n(x)`` and (``collect``) :func:`_power_and_points`'s states or
+    (``sampled``) :func:`_power_and_first`'s samples and statistics, else None, from one
+    forward-mode pass; compiled on its own, so that each Newton iteration and every solver
+    that shoots share one trace."""
     def f(y):
         if collect:
-            out, points = _power_and_points(model, pre, y, period)
+            out, extra = _power_and_points(model, pre, y, period)
+        elif sampled:
+            out, extra = _power_and_first(model, pre, y, period)
         else:
-            out, points = power_map(model, pre, pre.p, y, period), None
-        return out, (out, points)
+            out, extra = power_map(model, pre, pre.p, y, period), None
+        return out, (out, extra)
 
-    jac, (val, points) = jax.jacfwd(f, has_aux=True)(x)
-    return val, jac, jax.lax.stop_gradient(points)
+    jac, (val, extra) = jax.jacfwd(f, has_aux=True)(x)
+    return val, jac, jax.lax.stop_gradient(extra)
 
 
 def shoot(model: NonlinearModel, coef: SwitchingCoefficients | Pass, p: Params, x_start: Array,
@@ -109,26 +139,46 @@ def shoot(model: NonlinearModel, coef: SwitchingCoefficients | Pass, p: Params, 
     return _shoot(model, coef, p, x_start, period, tol, max_steps, differentiable, False)[0]
 
 
-def _shoot(model, coef, p, x_start, period, tol, max_steps, differentiable, collect):
+def shoot_sampled(model, coef, p, x_start, period=1):
+    """:func:`shoot` with ``differentiable=False``, and the samples and
+    :class:`~gearjax.dynamics.switching.CycleStats` of the first cycle from the last point
+    where Newton took ``P^n`` and its Jacobian: within the step tolerance of the orbit (a
+    relative ``NEWTON_TOL``) once it has converged, so that a caller that reports a period-1
+    orbit's samples needs no further pass over the cycle."""
+    return _shoot(model, coef, p, x_start, period, NEWTON_TOL, NEWTON_STEPS, False, False,
+                  True)
+
+
+def _shoot(model, coef, p, x_start, period, tol, max_steps, differentiable, collect,
+           sampled=False):
     """:func:`shoot`, and (``collect``, else None) the states after ``1 .. MAX_PERIOD``
     cycles from the last Newton iterate (within ``tol`` of the orbit: what :func:`polished`
-    reads its minimal period from, with no further pass over the map)."""
+    reads its minimal period from, with no further pass over the map); ``sampled``: and the
+    last iterate's first-cycle samples and statistics (:func:`shoot_sampled`) as a third."""
     pre = prepare(model, coef, p)  # the law and the substep maps, once
 
     def body(c):
         x, k, _, _, _, _ = c
-        val, jac, points = _value_and_jac(model, jax.lax.stop_gradient(pre), x, period,
-                                          collect)
+        val, jac, extra = _value_and_jac(model, jax.lax.stop_gradient(pre), x, period,
+                                         collect, sampled)
         dx = jnp.linalg.solve(jac - jnp.eye(2), x - val)
-        return x + dx, k + 1, jnp.max(jnp.abs(dx)), jac, val - x, points
+        return x + dx, k + 1, jnp.max(jnp.abs(dx)), jac, val - x, extra
 
     def cond(c):
         x, k, size, _, _, _ = c
         return (k < max_steps) & (size > tol * (1 + jnp.max(jnp.abs(x)))) & jnp.isfinite(size)
 
     x_start = jax.lax.stop_gradient(x_start)
+    if collect:
+        extra = jnp.broadcast_to(x_start, (MAX_PERIOD, 2))
+    elif sampled:
+        zero = jnp.zeros((), x_start.dtype)
+        extra = (jnp.zeros((pre.coef.grid.samples_per_cycle, 2), x_start.dtype),
+                 CycleStats(zero, zero, zero, zero))
+    else:
+        extra = None
     init = (x_start, jnp.asarray(0), jnp.asarray(1e300), jnp.eye(2), jnp.zeros_like(x_start),
-            jnp.broadcast_to(x_start, (MAX_PERIOD, 2)) if collect else None)
+            extra)
     x, _, size, jac, res, points = jax.lax.while_loop(cond, body, init)
     x = jax.lax.stop_gradient(x)
     if differentiable:
@@ -145,6 +195,8 @@ def _shoot(model, coef, p, x_start, period, tol, max_steps, differentiable, coll
         size <= 1e-6 * scale)
     orbit = Orbit(x0=x0, period=jnp.asarray(period), multipliers=lam,
                   stable=ok & (jnp.max(jnp.abs(lam)) <= 1 + STABLE_TOL), converged=ok)
+    if sampled:
+        return orbit, None, points
     return orbit, points
 
 
