@@ -50,7 +50,8 @@ def test_the_speed_scan_is_made_ready_ahead_for_the_calls(ideal, monkeypatch):
         return found
 
     monkeypatch.setattr(stored, "_key", recorded)
-    nonlinear_sweep(ideal, [11000.0, 12000.0], mu=(0.1,), torque=(TORQUE,), backlash=60e-6,
+    speeds = [11000.0, 12000.0, 13000.0, 14000.0, 15000.0, 16000.0]  # (the fixture's programs)
+    nonlinear_sweep(ideal, speeds, mu=(0.1,), torque=(TORQUE,), backlash=60e-6,
                     samples_per_cycle=M, progress=False, settle_cycles=150)
     assert len(keys) >= 3  # the thread's and two lines' calls
     assert len(set(keys)) == 1 and keys[0] is not None
