@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 import threading
+from collections import deque
 from collections.abc import Callable, Sequence
 
 import equinox as eqx
@@ -69,6 +70,7 @@ _SECANT = 0.05
 Newton starts from the secant through them (the parabola, where the one before is on the
 branch too)."""
 CHUNK = 50  # speeds per compiled call (progress granularity)
+_IN_FLIGHT = 3  # chunks dispatched ahead of the one whose results are fetched
 
 
 @stored_jit(label="the linear states of the nonlinear sweep")
@@ -343,6 +345,8 @@ def nonlinear_sweep(
                            for _, _, idir in group]
                 carry = _start(width, by_line)
                 parts = []
+                flying: deque = deque()  # dispatched chunks not yet fetched (JAX runs them
+                # in the background: the next chunks' inputs are built meanwhile)
                 for c in range(n_chunks):
                     size = min(CHUNK, n - c * CHUNK)  # the last chunk is padded
                     cols = []
@@ -357,11 +361,13 @@ def nonlinear_sweep(
                     inputs = jax.device_put(tuple(np.stack(a) for a in zip(*cols, strict=True)),
                                             by_line)
                     new_carry, out = _lines_jit(*shared, carry, inputs, budget, mesh)
-                    out = {k: np.asarray(v)[:, :size] for k, v in out.items()}
                     if size == CHUNK:
                         carry = new_carry
-                    parts.append(out)
-                    bar.update(len(real))
+                    flying.append((out, size))
+                    while len(flying) > (_IN_FLIGHT if c + 1 < n_chunks else 0):
+                        out, size = flying.popleft()
+                        parts.append({k: np.asarray(v)[:, :size] for k, v in out.items()})
+                        bar.update(len(real))
                 for j, (iz, im, idir) in enumerate(real):
                     xi = linear[iz, im][0]
                     line = {k: np.concatenate([p_[k][j] for p_ in parts]) for k in parts[0]}
