@@ -220,10 +220,8 @@ def stored_jit(fun: Callable | None = None, *, label: str | None = None) -> Call
 
     def first(args, kwargs, run: bool):
         """A call (``run``), or its program made ready without running it."""
-        if _folder is None and _notice is None:
-            return jitted(*args, **kwargs) if run else _ready(None, (), jitted, args, kwargs)
-        found = _key(name, (args, kwargs))
-        if found is None:
+        found = None if _folder is None and _notice is None else _key(name, (args, kwargs))
+        if found is None:  # no store and no notices, or a call that cannot be keyed
             return jitted(*args, **kwargs) if run else _ready(None, (), jitted, args, kwargs)
         key, leaves, committed = found
         if key not in _loaded:

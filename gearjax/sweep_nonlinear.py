@@ -144,7 +144,7 @@ def _line(model: NonlinearModel, coef_grid, data_out, carry, inputs, settle_cycl
                 samples, n, x = jax.lax.cond(
                     k == 1, lambda _: settle(model, coef, p, start, settle_cycles),
                     lambda _: (samples, n, x), None)
-                o, _, seen = shoot_sampled(model, coef, p, x, jnp.maximum(n, 1))
+                o, seen = shoot_sampled(model, coef, p, x, jnp.maximum(n, 1))
                 return k + 1, o, samples, n, x, seen
 
             def again(c):

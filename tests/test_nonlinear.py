@@ -58,7 +58,7 @@ def test_newtons_last_pass_is_the_orbits_pass(ideal, backlash):
     samples and counts of Newton's last evaluation (``shoot_sampled``) are the orbit's own,
     from a start 1 % off it."""
     nl, _, coef, p, found, samples, stats = _orbit(ideal, backlash, 13300.0, 0.1, 0.05)
-    orbit, _, (seen, seen_stats) = _SHOOT_SAMPLED(nl, coef, p, found.orbit.x0 * 1.01)
+    orbit, (seen, seen_stats) = _SHOOT_SAMPLED(nl, coef, p, found.orbit.x0 * 1.01)
     assert bool(orbit.converged) and int(orbit.period) == 1
     scale = 1 + float(jnp.max(jnp.abs(found.orbit.x0)))
     assert float(jnp.max(jnp.abs(orbit.x0 - found.orbit.x0))) < 1e-10 * scale

@@ -91,11 +91,15 @@ def _power_and_first(model, pre: Pass, x, period):
                                        jax.lax.stop_gradient(st), stats)
         return y, samples, stats
 
-    zero = jnp.zeros((), x.dtype)
-    blank = (jnp.zeros((pre.coef.grid.samples_per_cycle, 2), x.dtype),
-             CycleStats(zero, zero, zero, zero))
-    y, samples, stats = jax.lax.fori_loop(0, period, body, (x, *blank))
+    y, samples, stats = jax.lax.fori_loop(0, period, body, (x, *_no_pass(pre, x.dtype)))
     return y, (samples, stats)
+
+
+def _no_pass(pre: Pass, dtype):
+    """Zero samples and statistics of a pass over ``pre``'s cycle (a loop's first carry)."""
+    zero = jnp.zeros((), dtype)
+    return (jnp.zeros((pre.coef.grid.samples_per_cycle, 2), dtype),
+            CycleStats(zero, zero, zero, zero))
 
 
 @eqx.filter_jit
@@ -140,21 +144,21 @@ def shoot(model: NonlinearModel, coef: SwitchingCoefficients | Pass, p: Params, 
 
 
 def shoot_sampled(model, coef, p, x_start, period=1):
-    """:func:`shoot` with ``differentiable=False``, and the samples and
-    :class:`~gearjax.dynamics.switching.CycleStats` of the first cycle from the last point
-    where Newton took ``P^n`` and its Jacobian: within the step tolerance of the orbit (a
-    relative ``NEWTON_TOL``) once it has converged, so that a caller that reports a period-1
-    orbit's samples needs no further pass over the cycle."""
+    """``(orbit, (samples, stats))``: :func:`shoot` with ``differentiable=False``, and the
+    samples and :class:`~gearjax.dynamics.switching.CycleStats` of the first cycle from the
+    last point where Newton took ``P^n`` and its Jacobian: within the step tolerance of the
+    orbit (a relative ``NEWTON_TOL``) once it has converged, so that a caller that reports a
+    period-1 orbit's samples needs no further pass over the cycle."""
     return _shoot(model, coef, p, x_start, period, NEWTON_TOL, NEWTON_STEPS, False, False,
                   True)
 
 
 def _shoot(model, coef, p, x_start, period, tol, max_steps, differentiable, collect,
            sampled=False):
-    """:func:`shoot`, and (``collect``, else None) the states after ``1 .. MAX_PERIOD``
-    cycles from the last Newton iterate (within ``tol`` of the orbit: what :func:`polished`
-    reads its minimal period from, with no further pass over the map); ``sampled``: and the
-    last iterate's first-cycle samples and statistics (:func:`shoot_sampled`) as a third."""
+    """:func:`shoot`, and (``collect``) the states after ``1 .. MAX_PERIOD`` cycles from the
+    last Newton iterate (within ``tol`` of the orbit: what :func:`polished` reads its minimal
+    period from, with no further pass over the map), or (``sampled``) that iterate's
+    first-cycle samples and statistics (:func:`shoot_sampled`), else None."""
     pre = prepare(model, coef, p)  # the law and the substep maps, once
 
     def body(c):
@@ -172,9 +176,7 @@ def _shoot(model, coef, p, x_start, period, tol, max_steps, differentiable, coll
     if collect:
         extra = jnp.broadcast_to(x_start, (MAX_PERIOD, 2))
     elif sampled:
-        zero = jnp.zeros((), x_start.dtype)
-        extra = (jnp.zeros((pre.coef.grid.samples_per_cycle, 2), x_start.dtype),
-                 CycleStats(zero, zero, zero, zero))
+        extra = _no_pass(pre, x_start.dtype)
     else:
         extra = None
     init = (x_start, jnp.asarray(0), jnp.asarray(1e300), jnp.eye(2), jnp.zeros_like(x_start),
@@ -195,8 +197,6 @@ def _shoot(model, coef, p, x_start, period, tol, max_steps, differentiable, coll
         size <= 1e-6 * scale)
     orbit = Orbit(x0=x0, period=jnp.asarray(period), multipliers=lam,
                   stable=ok & (jnp.max(jnp.abs(lam)) <= 1 + STABLE_TOL), converged=ok)
-    if sampled:
-        return orbit, None, points
     return orbit, points
 
 

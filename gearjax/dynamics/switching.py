@@ -46,6 +46,7 @@ from .. import chebyshev
 from ..stored import stored_jit
 from .contact import NonlinearModel, Params, region_coefficients, sides, switches
 from .grid import PhaseGrid, build_grid, min_substeps
+from .linear_cycle import substeps_for_rate
 from .periodic import RH_MAX, _matmul_aff, check_substeps, substep_maps
 
 _GAUSS = 0.5 - math.sqrt(3) / 6
@@ -89,8 +90,8 @@ def substeps_for(model: NonlinearModel, speeds, zetas, samples_per_cycle: int) -
                         / float(lin.mean_stiffness))
     zeta = float(np.max(np.asarray(zetas)))
     rate = r * (math.sqrt(b_max) + 2 * zeta * b_max)
-    need = max(2, math.ceil(rate / (RH_MAX * samples_per_cycle)),
-               min_substeps(model.jump_phases(), samples_per_cycle))
+    need = substeps_for_rate(rate, samples_per_cycle,
+                             max(2, min_substeps(model.jump_phases(), samples_per_cycle)), RH_MAX)
     need *= lin.friction.substep_factor  # a law that is not smooth on its pieces
     check_substeps(lin, speeds, samples_per_cycle, need)
     return need
