@@ -14,6 +14,7 @@ import numpy as np
 
 from .dynamics.model import DTEModel
 from .errors import GearInputError
+from .figure_worker import FigureWorker
 from .gearfile import PairFile
 from .stiffness.factory import build_stiffness
 from .sweep import netcdf_bytes, sweep
@@ -61,13 +62,16 @@ def model_for(pair_file: PairFile, s: StudySettings):
 
 
 def run_study(pair_file: PairFile, s: StudySettings, out: str | Path, progress: bool = True,
-              log=print) -> dict:
-    """Run the sweep (and the torque study), write ``sweep.nc`` and figures to ``out``."""
+              log=print, figure_worker: bool = True) -> dict:
+    """Run the sweep (and the torque study), write ``sweep.nc`` and figures to ``out``
+    (``figure_worker``: a second process draws half the figures, :mod:`gearjax.figure_worker`)."""
     from concurrent.futures import ThreadPoolExecutor
+
+    from .study_figures import study_jobs
 
     if not s.torque:
         raise GearInputError("--torque", None, "is required (the gear file has no input_torque)")
-    with OutputFolder(out) as folder:
+    with OutputFolder(out) as folder, FigureWorker(start=figure_worker) as figures:
         build = model_for(pair_file, s)
         # the torque study runs in a thread beside the sweep (whose compiled scan releases the
         # GIL) and the drawing of its figures; its own figures follow
@@ -78,11 +82,17 @@ def run_study(pair_file: PairFile, s: StudySettings, out: str | Path, progress: 
             model = build(s.torque[0]) if callable(build) and not isinstance(build, DTEModel) \
                 else build
             folder.add("sweep.nc", netcdf_bytes(results["sweep"]))
-            sweep_figures(results["sweep"], model, folder, study is not None)
             if study is not None:
                 results["torque_study"] = study.result()
+            inputs = figure_inputs(results, model)
+            drawn = figures.draw(inputs)
+            after = len(study_jobs(inputs["study"], inputs["ds"])) if study is not None else 0
+            for name, data in drawn[:len(drawn) - after]:
+                folder.add(name, data)
+            if study is not None:
                 folder.add("torque_study.nc", netcdf_bytes(results["torque_study"]))
-                study_figures(results["torque_study"], results["sweep"], folder)
+            for name, data in drawn[len(drawn) - after:]:
+                folder.add(name, data)
         finally:
             pool.shutdown(wait=False, cancel_futures=True)
         results["files"] = folder.publish()
@@ -142,135 +152,22 @@ def _torque_study(pool, build, s: StudySettings, log):
                        bearings=first)
 
 
-def write_figures(results: dict, model: DTEModel, folder: OutputFolder) -> list[Path]:
-    """Stage every figure of a study in ``folder`` (written when it is published)."""
-    study = results.get("torque_study")
-    files = sweep_figures(results["sweep"], model, folder, study is not None)
-    if study is not None:
-        files += study_figures(study, results["sweep"], folder)
-    return files
-
-
-def study_figures(study, ds, folder: OutputFolder) -> list[Path]:
-    """The torque study's figures: DTE and (with friction) efficiency against torque."""
-    from . import plotting
-
-    files = [folder.add_figure("ptp_vs_torque.png", plotting.ptp_vs_torque(study).figure)]
-    if float(np.max(ds.mu)) > 0 and "efficiency" in study:
-        files.append(folder.add_figure("efficiency_vs_torque.png",
-                                       plotting.efficiency_curves(study, "torque_n_m").figure))
-    return files
-
-
-def sweep_figures(ds, model: DTEModel, folder: OutputFolder, torque_study: bool = False
-                  ) -> list[Path]:
-    """The sweep's figures; ``torque_study``: a torque study draws the torque figures."""
-    from . import plotting
+def figure_inputs(results: dict, model: DTEModel) -> dict:
+    """What :func:`gearjax.study_figures.figure_jobs` draws a study's figures from: the
+    datasets and the model's mesh stiffness over one cycle."""
     from .stiffness import evaluate
 
-    files = []
-    if "direction" in ds.dims:
-        files += _nonlinear_figures(ds, folder)
-        ds = ds.sel(direction=ds.direction.values[0])
-    if "damping_ratio" in ds.dims:
-        ds = ds.isel(damping_ratio=0)
-
-    def save_fig(ax, name):
-        files.append(folder.add_figure(name, ax.figure))
-
-    if "bearing_stiffness_n_per_m" in ds.dims:  # every case on one figure, the rest the first
-        one = ds.isel(torque_n_m=0) if "torque_n_m" in ds.dims else ds
-        files.append(folder.add_figure("bearing_stiffness.png",
-                                       plotting.bearing_stiffness_curves(one)))
-        ds = ds.isel(bearing_stiffness_n_per_m=0)
-
-    # every torque on the line plots; the maps show the first torque (their titles say which)
-    save_fig(plotting.ptp_vs_speed(ds), "ptp_vs_speed.png")
-    if not torque_study and "torque_n_m" in ds.dims:
-        save_fig(plotting.ptp_vs_torque(ds, float(np.median(ds.speed_rpm))), "ptp_vs_torque.png")
-    friction = float(np.max(ds.mu)) > 0
-    if friction and "efficiency" in ds:
-        save_fig(plotting.efficiency_curves(ds), "efficiency_vs_speed.png")
-        if not torque_study and "torque_n_m" in ds.dims:
-            save_fig(plotting.efficiency_curves(
-                ds.sel(speed_rpm=float(np.median(ds.speed_rpm)), method="nearest")
-                .expand_dims("speed_rpm"), "torque_n_m"), "efficiency_vs_torque.png")
-    if "torque_n_m" in ds.dims:
-        ds = ds.isel(torque_n_m=0)
-
-    amp = np.asarray(ds["order_amplitude_m"])
-    finite = amp[np.isfinite(amp) & (amp > 0)]
-    vmax = float(np.log10(finite.max())) if finite.size else None
-    vmin = vmax - 4 if vmax is not None else None
-    mus = [float(m) for m in np.atleast_1d(ds.mu.values)]
-    for mu in mus:
-        save_fig(plotting.order_map(ds, mu, vmin=vmin, vmax=vmax), f"order_rpm_mu{mu:g}.png")
-        save_fig(plotting.frequency_map(ds, mu, vmin=vmin, vmax=vmax),
-                 f"frequency_rpm_mu{mu:g}.png")
-        save_fig(plotting.waterfall(ds, mu), f"waterfall_mu{mu:g}.png")
-    if 0.0 in mus and len(mus) > 1:
-        mu = max(mus)
-        save_fig(plotting.difference_map(ds, mu, 0.0, "order"), "difference_order.png")
-        save_fig(plotting.difference_map(ds, mu, 0.0, "frequency"), "difference_frequency.png")
-    if "pinion_bearing_oloa_n" in ds:
-        files += bearing_figures(ds, folder)
     phase = np.arange(512) / 512
-    pairs = np.asarray(evaluate(model.stiffness, phase))
-    ax = plotting.stiffness_history(phase, pairs.sum(-1), pairs)
-    ax.set_title(plotting.title(ds, "mesh stiffness"), fontsize=9)
-    save_fig(ax, "stiffness.png")
-    ax = None
-    rpm = np.asarray(ds.speed_rpm)
-    for target in (rpm[0], np.median(rpm), rpm[-1]):
-        sel = ds.sel(speed_rpm=target, method="nearest")
-        ax = plotting.dte_history(ds.phase, sel["dte_m"].sel(mu=max(mus)), ax=ax,
-                                  label=f"{float(sel.speed_rpm):g} rpm, mu = {max(mus):g}")
-    ax.set_title(plotting.title(ds, "steady-state DTE"), fontsize=9)
-    save_fig(ax, "dte_histories.png")
-    return files
+    return {"ds": results["sweep"], "stiffness": (phase, np.asarray(evaluate(model.stiffness,
+                                                                             phase))),
+            "study": results.get("torque_study")}
 
 
-def bearing_figures(ds, folder: OutputFolder) -> list[Path]:
-    """Six-DOF: bearing-force order maps (LOA and OLOA, pinion) per mu on one colour scale,
-    and the friction difference maps (the paper's Figs. 12-13 for the bearing forces; the
-    OLOA difference is against the smallest nonzero mu when mu = 0 gives no OLOA force)."""
-    from . import plotting
-
-    files = []
-    mus = [float(m) for m in np.atleast_1d(ds.mu.values)]
-    for direction in ("loa", "oloa"):
-        var = f"pinion_bearing_{direction}_order_amplitude_n"
-        amp = np.asarray(ds[var])
-        finite = amp[np.isfinite(amp) & (amp > 0)]
-        vmax = float(np.log10(finite.max())) if finite.size else None
-        vmin = vmax - 4 if vmax is not None else None
-        for mu in mus:
-            ax = plotting.order_map(ds, mu, vmin=vmin, vmax=vmax, variable=var)
-            files.append(folder.add_figure(f"bearing_{direction}_order_rpm_mu{mu:g}.png",
-                                           ax.figure))
-        ref = 0.0 if direction == "loa" else min((m for m in mus if m > 0), default=None)
-        if 0.0 in mus and ref is not None and max(mus) > ref:
-            ax = plotting.difference_map(ds, max(mus), ref, "order", variable=var)
-            files.append(folder.add_figure(f"bearing_{direction}_difference_order.png",
-                                           ax.figure))
-    return files
-
-
-def _nonlinear_figures(ds, folder: OutputFolder) -> list[Path]:
-    """Response curves (up/down, linear overlaid), bifurcation diagram, free-flight map."""
-    from . import plotting
-
-    for dim in ("torque_n_m", "damping_ratio"):
-        if dim in ds.dims:
-            ds = ds.isel({dim: 0})
-    files = []
-    for name, ax in (("response_ptp.png", plotting.response_curves(ds, "dte_ptp_m")),
-                     ("response_dynamic_factor.png",
-                      plotting.response_curves(ds, "dynamic_factor")),
-                     ("bifurcation.png", plotting.bifurcation(ds)),
-                     ("free_flight.png", plotting.free_flight_map(ds))):
-        files.append(folder.add_figure(name, ax.figure))
-    return files
+def write_figures(results: dict, model: DTEModel, folder: OutputFolder) -> list[Path]:
+    """Stage every figure of a study in ``folder`` (written when it is published), drawn in
+    this process."""
+    drawn = FigureWorker(start=False).draw(figure_inputs(results, model))
+    return [folder.add(name, data) for name, data in drawn]
 
 
 def paper_mean_stiffness() -> float:
