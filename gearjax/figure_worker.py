@@ -23,6 +23,7 @@ import signal
 import subprocess
 import sys
 import threading
+import time
 import warnings
 from pathlib import Path
 
@@ -33,8 +34,9 @@ _BOOT = ("import sys, types; package = types.ModuleType('gearjax'); "
 not run), then :func:`serve`."""
 
 WAIT_AFTER = 120.0
-"""Seconds the main thread waits, once its own figures are done, for the worker's figure in
-hand before it stops the worker and draws that one itself."""
+"""Seconds the main thread waits, once the other figures are done, for the one the worker is
+drawing before it stops the worker and draws that one itself (a worker still starting up, with
+none in hand, is not waited for)."""
 
 
 def render(draw, dpi: int = 110) -> bytes:
@@ -58,6 +60,7 @@ class FigureWorker:
         self._proc = None
         self.worker_figures = 0  # how many figures the worker drew
         self.worker_imported_jax = None  # whether JAX was imported there (it never should be)
+        self._in_hand = None  # the job the worker is drawing
         cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") \
             else (os.cpu_count() or 1)
         if not start or cores < 2:  # (no second core: the worker would only compete)
@@ -97,9 +100,12 @@ class FigureWorker:
         queue = iter(range(len(jobs)))
         lock = threading.Lock()
 
-        def take():
+        def take(worker: bool = False):
             with lock:
-                return next(queue, None)
+                i = next(queue, None)
+                if worker:
+                    self._in_hand = i
+                return i
 
         feeder = None
         if self._proc is not None and self._proc.poll() is None:
@@ -111,9 +117,12 @@ class FigureWorker:
             feeder.start()
         while (i := take()) is not None:
             done[i] = render(jobs[i][1], dpi)
-        if feeder is not None:
-            feeder.join(WAIT_AFTER)
-            if feeder.is_alive():  # it does not answer: its figure is drawn here
+        if feeder is not None:  # wait for the figure the worker is drawing, if any
+            deadline = time.monotonic() + WAIT_AFTER
+            while (feeder.is_alive() and self._in_hand is not None
+                   and time.monotonic() < deadline):
+                feeder.join(0.01)
+            if feeder.is_alive():  # nothing in hand (still starting), or no answer
                 self.close()
                 feeder.join()
         for i, data in enumerate(done):
@@ -129,13 +138,14 @@ class FigureWorker:
             kind, count, self.worker_imported_jax = pickle.load(proc.stdout)
             if (kind, count) != ("ready", len(done)):  # (it built other jobs: none drawn there)
                 return
-            while (i := take()) is not None:
+            while (i := take(worker=True)) is not None:
                 pickle.dump(("job", i), proc.stdin)
                 proc.stdin.flush()
                 kind, j, data, caught = pickle.load(proc.stdout)
                 if kind != "ok" or j != i:
                     return  # (left undone: drawn by the main thread, which raises its error)
                 done[i] = data
+                self._in_hand = None
                 self.worker_figures += 1
                 for message, category in caught:
                     warnings.warn(message, category, stacklevel=2)

@@ -72,6 +72,19 @@ def test_a_dead_worker_leaves_every_figure_to_this_process(small, small_here):
     assert drawn == small_here
 
 
+def test_a_worker_that_does_not_start_is_not_waited_for(small, small_here, monkeypatch):
+    import time
+
+    import gearjax.figure_worker as figure_worker
+
+    monkeypatch.setattr(figure_worker, "_BOOT", "import time; time.sleep(60)")
+    start = time.perf_counter()
+    with FigureWorker() as worker:
+        drawn = worker.draw(small)
+        assert worker.worker_figures == 0
+    assert time.perf_counter() - start < 30 and drawn == small_here
+
+
 def test_a_figure_that_fails_there_raises_here(small):
     broken = dict(small, ds=small["ds"].drop_vars("dte_m"))  # dte_histories.png needs it
     with pytest.raises(KeyError, match="dte_m"):
