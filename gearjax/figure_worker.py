@@ -41,15 +41,9 @@ none in hand, is not waited for)."""
 
 def render(draw, dpi: int = 110) -> bytes:
     """The PNG of the figure ``draw()`` makes; the figure is closed."""
-    import matplotlib.pyplot as plt
-
     from .writing import figure_bytes
 
-    fig = draw()
-    try:
-        return figure_bytes(fig, ".png", dpi)
-    finally:
-        plt.close(fig)
+    return figure_bytes(draw(), ".png", dpi)
 
 
 class FigureWorker:

@@ -88,22 +88,22 @@ def write_text(path: str | Path, text: str, option: str = "--out") -> Path:
 
 
 def figure_bytes(fig, suffix: str, dpi: int = 110) -> bytes:
-    """A matplotlib figure rendered in memory in the format its suffix names."""
+    """A matplotlib figure rendered in memory in the format its suffix names; the figure is
+    closed (also when rendering fails)."""
+    import matplotlib.pyplot as plt
+
     buffer = io.BytesIO()
-    fig.savefig(buffer, format=suffix.lower().lstrip(".") or "png", dpi=dpi)
+    try:
+        fig.savefig(buffer, format=suffix.lower().lstrip(".") or "png", dpi=dpi)
+    finally:
+        plt.close(fig)
     return buffer.getvalue()
 
 
 def save_figure(fig, path: str | Path, option: str = "--plot", dpi: int = 120) -> Path:
     """Render ``fig`` and write it atomically; the figure is closed."""
-    import matplotlib.pyplot as plt
-
     path = Path(path)
-    try:
-        data = figure_bytes(fig, path.suffix, dpi)
-    finally:
-        plt.close(fig)
-    return write_bytes(path, data, option)
+    return write_bytes(path, figure_bytes(fig, path.suffix, dpi), option)
 
 
 def _alive(pid: int) -> bool:
@@ -174,15 +174,6 @@ class OutputFolder:
         """Stage a file (bytes); returns the path it will have once published."""
         self.staged[name] = data
         return self.path / name
-
-    def add_figure(self, name: str, fig, dpi: int = 110) -> Path:
-        import matplotlib.pyplot as plt
-
-        try:
-            data = figure_bytes(fig, Path(name).suffix, dpi)
-        finally:
-            plt.close(fig)
-        return self.add(name, data)
 
     def publish(self) -> list[Path]:
         """Write every staged file: into a hidden staging folder, then renamed in one by one

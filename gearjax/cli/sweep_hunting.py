@@ -58,9 +58,9 @@ def run_hunting(args, pair_file, speeds, mus, zetas, torques, mean, n, explicit_
 
 def _figure(ds, name: str, stiffness: str) -> bytes:
     """Peak-to-peak, first shaft orders and larger first-order sidebands against speed."""
-    import io
-
     import matplotlib.pyplot as plt
+
+    from ..writing import figure_bytes
 
     sel = ds.isel(torque=0, damping_ratio=0)
     fig, axes = plt.subplots(3, 1, figsize=(8, 9), sharex=True)
@@ -82,7 +82,4 @@ def _figure(ds, name: str, stiffness: str) -> bytes:
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
     fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    plt.close(fig)
-    return buf.getvalue()
+    return figure_bytes(fig, ".png", 110)
