@@ -55,6 +55,7 @@ class FigureWorker:
         self.worker_figures = 0  # how many figures the worker drew
         self.worker_imported_jax = None  # whether JAX was imported there (it never should be)
         self._in_hand = None  # the job the worker is drawing
+        self._started = False  # whether its "started" message (imports done) has been read
         cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") \
             else (os.cpu_count() or 1)
         if not start or cores < 2:  # (no second core: the worker would only compete)
@@ -70,6 +71,21 @@ class FigureWorker:
 
     def __enter__(self):
         return self
+
+    def wait_started(self, timeout: float) -> bool:
+        """Wait up to ``timeout`` seconds for the worker to finish its imports (before
+        :meth:`draw`; the main job does not wait, the tests do): whether it has."""
+        import select
+
+        proc = self._proc
+        if self._started or proc is None:
+            return self._started
+        try:
+            if select.select([proc.stdout], [], [], timeout)[0]:
+                self._started = pickle.load(proc.stdout) == ("started",)
+        except (OSError, EOFError, pickle.UnpicklingError):
+            pass
+        return self._started
 
     def __exit__(self, *exc):
         self.close()
@@ -127,6 +143,8 @@ class FigureWorker:
     def _feed(self, rc, inputs, dpi, take, done) -> None:
         proc = self._proc
         try:
+            if not self._started:
+                self._started = pickle.load(proc.stdout) == ("started",)
             pickle.dump(("inputs", rc, inputs, dpi), proc.stdin, pickle.HIGHEST_PROTOCOL)
             proc.stdin.flush()
             kind, count, self.worker_imported_jax = pickle.load(proc.stdout)
@@ -159,6 +177,9 @@ def serve() -> None:
     import xarray  # noqa: F401
 
     from .study_figures import figure_jobs
+
+    pickle.dump(("started",), out)
+    out.flush()
 
     jobs, dpi = [], 110
     while True:

@@ -43,6 +43,7 @@ def test_the_workers_figures_are_the_ones_drawn_here(inputs, here):
     assert [name for name, _ in here] == names and len(names) >= 10
     assert "ptp_vs_torque.png" in names and "efficiency_vs_torque.png" in names
     with FigureWorker() as worker:
+        assert worker.wait_started(120)  # (else, on a busy machine, this process draws all)
         drawn = worker.draw(inputs)
         assert worker.worker_figures >= 1  # (it took its share)
         assert worker.worker_imported_jax is False
@@ -57,6 +58,7 @@ def test_the_workers_figures_follow_this_process_settings(small, small_here):
     with matplotlib.rc_context({"lines.linewidth": 4.0, "axes.grid": True}):
         mine = FigureWorker(start=False).draw(small)
         with FigureWorker() as worker:
+            assert worker.wait_started(120)
             drawn = worker.draw(small)
             assert worker.worker_figures >= 1
     assert len(mine) == 7 and mine == drawn
