@@ -192,16 +192,17 @@ def test_orbit_gradients_match_finite_differences(ideal):
         _, s, _ = sw.cycle(nl, coef, q, o.x0)
         return jnp.max(s[:, 0]) - jnp.min(s[:, 0])
 
-    f = jax.jit(ptp)
-    g = jax.jit(jax.jacfwd(ptp, argnums=(0, 1)))(p.mu, p.b_hat)
-    for i, (h, base) in enumerate(((1e-5, p.mu), (1e-4, p.b_hat))):
-        args = [p.mu, p.b_hat]
-        args[i] = base + h
-        up = f(*args)
-        args[i] = base - h
-        down = f(*args)
+    # one compiled program (a forward-mode pass) gives the values and both derivatives
+    jvp = jax.jit(lambda args, tangents: jax.jvp(ptp, args, tangents))
+    base = (p.mu, p.b_hat)
+    unit = [tuple(jnp.asarray(float(i == j), jnp.asarray(b).dtype) for j, b in enumerate(base))
+            for i in range(2)]
+    for i, h in enumerate((1e-5, 1e-4)):
+        g = jvp(base, unit[i])[1]
+        up = jvp(tuple(b + h * u for b, u in zip(base, unit[i], strict=True)), unit[i])[0]
+        down = jvp(tuple(b - h * u for b, u in zip(base, unit[i], strict=True)), unit[i])[0]
         fd = (up - down) / (2 * h)
-        assert float(g[i]) == pytest.approx(float(fd), rel=1e-4, abs=1e-6)
+        assert float(g) == pytest.approx(float(fd), rel=1e-4, abs=1e-6)
 
 
 @pytest.mark.parametrize("args, key", [
