@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 from helpers import Harmonic
 from scipy.integrate import solve_ivp
+from scipy.optimize import brentq
 
 import gearjax
 from gearjax.dynamics import DTEModel, Operating, SolverError, periodic_response, rpm
@@ -53,13 +54,11 @@ def test_tongue_edge_against_independent_floquet(pair):
         return _monodromy_max(ratio, zeta, lambda t: 1 + a * math.cos(2 * math.pi * t))
 
     # the principal tongue is at r ~ pi (mesh frequency twice the natural frequency); find
-    # its upper edge with the reference alone, by bisection on r
+    # its upper edge with the reference alone (Brent's method on r, to 1e-10: far inside the
+    # +-1e-5 bracket below)
     lo, hi = math.pi, 1.5 * math.pi
     assert ref(lo) > 1 > ref(hi)
-    for _ in range(40):
-        mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if ref(mid) > 1 else (lo, mid)
-    edge = 0.5 * (lo + hi)
+    edge = brentq(lambda r: ref(r) - 1.0, lo, hi, xtol=1e-10, rtol=1e-14)
     for ratio in (edge * (1 - 1e-5), edge * (1 + 1e-5)):
         expected = ref(ratio)
         res = periodic_response(model, Operating(speed_for(ratio), TORQUE, 0.0, zeta), 64,
