@@ -39,7 +39,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .dynamics.model import DTEModel, Operating
+from .dynamics.model import DTEModel, Operating, check_load
 from .dynamics.periodic import (
     coefficients_jit,
     cycle_coefficients,
@@ -310,6 +310,7 @@ def fit(
         if not (tr.speed > 0 and tr.torque > 0):
             raise GearInputError(f"{tr.name}: speed/torque", (tr.speed, tr.torque),
                                  "must both be greater than zero")
+        check_load(model, tr.torque)
         tc = float(model.pair.mesh_period(tr.speed))
         t, d = check_trace(tr.time_s, tr.dte_m, tr.name, 1.0, tc)
         checked.append((t, d, tc))

@@ -27,7 +27,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .dynamics.model import DTEModel, Operating
+from .dynamics.model import DTEModel, Operating, check_load
 from .dynamics.periodic import coefficients_jit, fold_law, make_grid, steady_state
 from .dynamics.post import order_amplitudes
 from .errors import GearInputError, SolverError
@@ -175,6 +175,7 @@ def fit_runup(
         friction_scale, loss, optimizer, max_steps, PARAMETERS + ("friction_scale",), "lbfgs")
     if not isinstance(runup, Runup):
         raise GearInputError("runup", type(runup).__name__, "must be a Runup (check_runup)")
+    check_load(model, runup.torque)
     orders = int(runup.order.max())
     if isinstance(samples_per_cycle, bool) or not isinstance(samples_per_cycle, int) or \
             samples_per_cycle <= 2 * orders + 1:

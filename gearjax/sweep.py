@@ -29,7 +29,7 @@ from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
 from .dynamics.efficiency import efficiency, loss_coefficients, mean_power_loss
 from .dynamics.hunting import hunting_period
-from .dynamics.model import DTEModel, Operating, check_operating
+from .dynamics.model import DTEModel, Operating, check_load, check_operating
 from .dynamics.periodic import (
     cycle_coefficients,
     make_grid,
@@ -154,6 +154,7 @@ def sweep(
         models = []
         for t in torques:
             m = model(float(t)) if callable(model) and not isinstance(model, DTEModel) else model
+            check_load(m, t)
             models.append(m)
             groups = _groups(m, omega, samples_per_cycle, substeps, mus, zetas, bearings)
             plan = [_chunks(zetas.size * mus.size * (g.speeds.stop - g.speeds.start),

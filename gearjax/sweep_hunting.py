@@ -19,7 +19,7 @@ import numpy as np
 import xarray as xr
 
 from .dynamics.hunting import ToothErrors, hunting_period, hunting_states, line_amplitudes
-from .dynamics.model import DTEModel, Operating, require_coulomb
+from .dynamics.model import DTEModel, Operating, check_load, require_coulomb
 from .dynamics.periodic import coefficients_jit, make_grid
 from .stored import stored_jit
 from .sweep import grid_values
@@ -68,6 +68,7 @@ def hunting_sweep(model: DTEModel, errors: ToothErrors, speed_rpm: Sequence[floa
     """
     require_coulomb(model, "the hunting-period sweep")
     speeds, mus, zetas, torques = grid_values(speed_rpm, mu, damping_ratio, torque)
+    check_load(model, torques)
     n_cycles = hunting_period(model.pair)
     orders = max(1, min(orders, samples_per_cycle // 2 - 1))
     grid = make_grid(model, speeds * math.pi / 30, samples_per_cycle, None, mus, zetas)

@@ -39,7 +39,7 @@ import xarray as xr
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
 from .dynamics.contact import Contact, NonlinearModel, Params, sides, split_terms, switches
-from .dynamics.model import DTEModel, Operating
+from .dynamics.model import DTEModel, Operating, check_load
 from .dynamics.periodic import coefficients_jit, make_grid, steady_state
 from .dynamics.post import order_amplitudes
 from .dynamics.shooting import (
@@ -295,6 +295,7 @@ def nonlinear_sweep(
         first = None
         for it, t in enumerate(torques):
             lin = model(float(t)) if callable(model) and not isinstance(model, DTEModel) else model
+            check_load(lin, t)
             contact = Contact.from_pair(lin.pair, backlash, back_side_phase)
             nl = NonlinearModel(lin, contact)
             first = nl if first is None else first

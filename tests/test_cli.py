@@ -135,6 +135,24 @@ def test_cli_errors_one_line(args, key, tmp_path):
     assert "Traceback" not in result.stderr
 
 
+@pytest.mark.parametrize("args", [
+    ["simulate", "--preset", "nasa-art", "--stiffness", "ideal", "--speed-rpm", "3000",
+     "--torque", "1e6 N*m", "--out", "x.csv"],
+    ["stiffness", "--preset", "nasa-art", "--model", "ltca", "--torque", "1e9 N*m", "--out",
+     "x.csv"],
+])
+def test_a_torque_past_the_models_range_is_refused(args, tmp_path):
+    """A torque that deflects the mesh by more than a tenth of the module (here metres) is
+    refused by name with the deflection, and no file is written (the LTCA's own warnings on
+    the fillet formula may come first)."""
+    result = subprocess.run([sys.executable, "-m", "gearjax.cli", *args], capture_output=True,
+                            text=True, timeout=600, cwd=tmp_path)
+    assert result.returncode == 2, result.stderr
+    last = result.stderr.strip().splitlines()[-1]
+    assert last.startswith("gearjax: error: --torque = ") and "times the module" in last, last
+    assert "Traceback" not in result.stderr and not (tmp_path / "x.csv").exists()
+
+
 def test_unstable_cli_reports_and_fails(tmp_path):
     # equal load sharing, no damping, mesh frequency = twice the natural frequency
     result = _cli("simulate", "--preset", "nasa-art", "--speed-rpm", "32236", "--stiffness",

@@ -194,6 +194,27 @@ def test_bad_operating_values(pair, curve):
         periodic_response(model, Operating(rpm(1000.0), TORQUE, 0.1, float("nan")))
 
 
+def test_a_torque_that_deflects_the_mesh_past_its_range_is_refused(pair, curve):
+    """x_s = W / k_bar above MAX_DEFLECTION of the module: refused by name with the deflection,
+    in the single-point solvers and the sweeps; just below it, and traced, not refused."""
+    from gearjax.dynamics.model import MAX_DEFLECTION, check_load
+    from gearjax.sweep import sweep
+
+    model = DTEModel(PairCurve(pair, *curve))
+    module = float(pair.module)
+    assert 5e-4 < float(model.static_deflection(TORQUE)) / module < 5e-3  # (nominal: 0.2 %)
+    # the torque at the limit, from the definition (W = T / r_b1)
+    limit = MAX_DEFLECTION * module * float(model.mean_stiffness) * float(pair.base_radii[0])
+    check_load(model, 0.999 * limit)
+    with pytest.raises(gearjax.GearInputError, match=r"torque = .*deflects the mesh .*module"):
+        check_load(model, 1.001 * limit)
+    with pytest.raises(gearjax.GearInputError, match="torque"):
+        periodic_response(model, Operating(rpm(3000.0), 1.001 * limit, 0.1, 0.05), 64)
+    with pytest.raises(gearjax.GearInputError, match="torque"):
+        sweep(model, [3000.0], [0.0], [0.05], [TORQUE, 1.001 * limit], progress=False)
+    jax.jit(lambda t: check_load(model, t) or t)(2 * limit)  # (traced: not checked)
+
+
 def test_two_dof_diffrax_matches_single_dof(pair, curve):
     from gearjax.dynamics import march_two_dof
 

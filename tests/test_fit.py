@@ -229,6 +229,16 @@ def test_bad_fit_options(setup, kwargs, words):
     assert all(w in str(err.value) for w in words), str(err.value)
 
 
+def test_a_trace_at_a_torque_past_the_models_range_is_refused(setup):
+    """The traces' torque is checked as the solvers check it (gearjax.dynamics.model.
+    check_load): 1e6 N m deflects NASA-ART's mesh by metres."""
+    pf, model, clean = setup
+    traces = _noisy(pf, clean, 0)
+    traces[-1] = Trace(traces[-1].time_s, traces[-1].dte_m, traces[-1].speed, 1e6)
+    with pytest.raises(GearInputError, match=r"torque = 1000000.0: deflects the mesh"):
+        fit(model, traces)
+
+
 def test_fit_cli_robust_options(setup, tmp_path, capsys):
     pf, model, clean = setup
     t, d, sp = clean[0]

@@ -47,6 +47,14 @@ def test_runup_recovers_mu_and_damping(data):
     assert abs(lm.estimates["mu"] / res.estimates["mu"] - 1) < 1e-6
 
 
+def test_a_runup_at_a_torque_past_the_models_range_is_refused(data):
+    pf, model, speeds, amp = data
+    ru = check_runup(np.repeat(speeds, 5), np.tile(np.arange(1, 6), speeds.size), amp.ravel(),
+                     1e6)
+    with pytest.raises(GearInputError, match=r"torque = 1000000.0: deflects the mesh"):
+        fit_runup(model, ru)
+
+
 def test_runup_csv_and_cli(data, tmp_path, capsys):
     pf, model, speeds, amp = data
     path = tmp_path / "runup.csv"

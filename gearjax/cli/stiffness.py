@@ -38,6 +38,7 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> None:
+    from ..dynamics.model import DTEModel, check_load
     from ..stiffness import Scaled, evaluate, iso6336_stiffness, mean_stiffness
     from ..stiffness.factory import unwrap
     from ..stiffness.ltca import LoadedContact, loaded_state
@@ -61,11 +62,14 @@ def run(args) -> None:
         columns["ste_m"] = ste
         columns.update({f"{lab}_load_n": loads[:, i] for i, lab in enumerate(labels)})
     finite_columns(columns, f"{args.model} stiffness")
+    mean = float(mean_stiffness(model))
+    if isinstance(ltca, LoadedContact):  # (the load it was solved for: not past the model)
+        check_load(DTEModel(model, mean=mean), float(ltca.torque), "--torque")
     iso = iso6336_stiffness(pair_file.pair)
     jumps = np.abs(np.diff(np.append(total, total[0])))
     summary = {
         "model": args.model,
-        "mean_stiffness_n_per_m": float(mean_stiffness(model)),
+        "mean_stiffness_n_per_m": mean,
         "min_stiffness_n_per_m": float(total.min()),
         "max_stiffness_n_per_m": float(total.max()),
         "max_neighbour_jump_over_mean": float(jumps.max() / total.mean()),

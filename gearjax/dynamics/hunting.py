@@ -304,7 +304,7 @@ def hunting_response(model: DTEModel, op: Operating, errors: ToothErrors,
         GearInputError: bad operating values; UnstableError: a Floquet multiplier outside
         the unit circle; SolverError: a non-finite result.
     """
-    check_operating(op)
+    check_operating(op, model)
     require_coulomb(model, "the hunting-period steady state")
     grid = make_grid(model, op.speed, samples_per_cycle, substeps, op.mu, op.zeta)
     coef = coefficients_jit(model, grid)

@@ -119,8 +119,8 @@ def march_nonlinear(model: NonlinearModel, op: Operating, cycles: int = 60,
     Raises:
         SolverError: an integration segment failed.
     """
-    check_operating(op)
     lin = model.linear
+    check_operating(op, lin)
     xs = lin.static_deflection(op.torque)
     tc = lin.pair.mesh_period(op.speed)
     if initial_state is None:
@@ -167,8 +167,8 @@ def march_nonlinear_batch(model: NonlinearModel, op: Operating, cycles: int = 60
     """
     from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
-    check_operating(op)
     lin = model.linear
+    check_operating(op, lin)
     speed, torque, mu, zeta = (jnp.atleast_1d(jnp.asarray(x, dtype=float))
                                for x in (op.speed, op.torque, op.mu, op.zeta))
     n = max(a.size for a in (speed, torque, mu, zeta))

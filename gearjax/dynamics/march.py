@@ -70,7 +70,7 @@ def march(model: DTEModel, op: Operating, cycles: int = 60, samples_per_cycle: i
     """
     import diffrax
 
-    check_operating(op)
+    check_operating(op, model)
     check_count("cycles", cycles)
     xs = model.static_deflection(op.torque)
     tc = model.pair.mesh_period(op.speed)

@@ -151,8 +151,41 @@ class DTEModel(eqx.Module):
 _slot_terms_jit = stored_jit(lambda model, tau: model._slot_terms(tau), label="the mesh terms")
 
 
-def check_operating(op: Operating) -> None:
-    """Raise GearInputError for concrete operating values outside the model's range."""
+MAX_DEFLECTION = 0.1
+"""Largest static deflection of the mesh that a torque may cause, as a fraction of the module
+(:func:`check_load`). At the nominal load of a steel gear it is a few tenths of a percent
+(NASA-ART at 2000 lbf in with the paper's mean stiffness, 7.99e8 N/m: 7.9 um, 0.25 % of its
+3.175 mm module); the limit is about 40 times that load, far past any tooth's strength."""
+
+
+def check_load(model: DTEModel, torque, name: str = "torque") -> None:
+    """Refuse concrete torques whose static deflection of the mesh ``x_s = W / k_bar`` is more
+    than :data:`MAX_DEFLECTION` of the module: the model (contact on the theoretical line of
+    action, linear elastic teeth, the stiffness of the unloaded geometry) holds only for
+    deflections well below the teeth's size, and above it every result is meaningless, not
+    merely inaccurate. Traced values are not checked."""
+    try:
+        torques = np.atleast_1d(np.asarray(torque, dtype=float))
+        xs = np.atleast_1d(np.asarray(model.static_deflection(torques), dtype=float))
+        module = float(model.pair.module)
+        kbar = float(model.mean_stiffness)
+    except Exception:  # traced (inside jit, grad or vmap): cannot be checked here
+        return
+    bad = np.nonzero(np.broadcast_to(xs, torques.shape) > MAX_DEFLECTION * module)[0]
+    if bad.size:
+        i = int(bad[0])
+        x = float(np.broadcast_to(xs, torques.shape)[i])
+        raise GearInputError(name, float(torques[i]), f"deflects the mesh statically by "
+                             f"{x * 1e3:.4g} mm (W / k_bar, with mean stiffness {kbar:.4g} "
+                             f"N/m), {x / module:.3g} times the module ({module * 1e3:.4g} mm); "
+                             f"the model holds for deflections well below the module (at most "
+                             f"{MAX_DEFLECTION:.0%} of it): lower the torque, or check the "
+                             "stiffness")
+
+
+def check_operating(op: Operating, model: DTEModel | None = None) -> None:
+    """Raise GearInputError for concrete operating values outside the model's range (with
+    ``model``: also a torque that deflects the mesh too far, :func:`check_load`)."""
     checks = (("speed", op.speed, lambda v: v > 0, "must be greater than zero (rad/s)"),
               ("torque", op.torque, lambda v: v > 0, "must be greater than zero (N m)"),
               ("mu", op.mu, lambda v: v >= 0, "must be >= 0"),
@@ -165,6 +198,8 @@ def check_operating(op: Operating) -> None:
         bad = ~(np.isfinite(arr) & ok(arr))
         if bad.any():
             raise GearInputError(name, float(arr[bad][0]) if arr.ndim else float(arr), allowed)
+    if model is not None:
+        check_load(model, op.torque)
 
 
 def require_coulomb(model: DTEModel, what: str) -> None:

@@ -73,7 +73,7 @@ def nonlinear_response(model: DTEModel, contact: Contact, op: Operating,
         UnstableError: the response grows without bound (back-side impacts feeding it), or
             no start exists (the linear state is unstable and no start was given).
     """
-    check_operating(op)
+    check_operating(op, model)
     check_count("settle_cycles", settle_cycles)
     nl = NonlinearModel(model, contact)
     m = samples_per_cycle

@@ -403,7 +403,7 @@ def periodic_response(model: DTEModel, op: Operating, samples_per_cycle: int = 2
         UnstableError: a Floquet multiplier lies outside the unit circle (unless
             ``allow_unstable``; then the result has ``stable=False`` and NaN DTE).
     """
-    check_operating(op)
+    check_operating(op, model)
     if grid is None:
         grid = make_grid(model, op.speed, samples_per_cycle, substeps, op.mu, op.zeta)
     coef = coefficients_jit(model, grid)

@@ -425,7 +425,7 @@ def periodic_response_6dof(model: SixDOFModel, op: Operating, samples_per_cycle:
         GearInputError: bad operating values. SolverError: the cycle map overflowed.
         UnstableError: a Floquet multiplier outside the unit circle (unless ``allow_unstable``).
     """
-    check_operating(op)
+    check_operating(op, model.mesh)
     if grid is None:
         grid = make_grid(model, op.speed, samples_per_cycle, substeps, op.mu, op.zeta)
     coef = coefficients_jit(model, grid)
@@ -492,7 +492,7 @@ def march_6dof(model: SixDOFModel, op: Operating, cycles: int = 80, samples_per_
     the states at the samples (``(cycles * M + 1, 12)``)."""
     import diffrax
 
-    check_operating(op)
+    check_operating(op, model.mesh)
     b = model.bearings
     if not np.all(np.isfinite(np.concatenate([np.asarray(b.stiffness_loa),
                                               np.asarray(b.stiffness_oloa)]))):

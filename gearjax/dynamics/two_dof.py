@@ -47,7 +47,7 @@ def march_two_dof(model: DTEModel, op: Operating, cycles: int = 60,
     """March the two-DOF equations from the static deflection (on the pinion angle)."""
     import diffrax
 
-    check_operating(op)
+    check_operating(op, model)
     if model.friction_on_elastic_only or model.has_errors:
         raise ValueError("the two-DOF check covers friction on the whole load, no profile error")
     require_coulomb(model, "the two-DOF check")
