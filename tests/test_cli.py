@@ -153,6 +153,25 @@ def test_a_torque_past_the_models_range_is_refused(args, tmp_path):
     assert "Traceback" not in result.stderr and not (tmp_path / "x.csv").exists()
 
 
+def test_a_response_with_no_period_is_not_passed_off_as_a_steady_state(tmp_path):
+    """mu = 2 on NASA-ART's LTCA mesh: a bounded response with no period up to 8 cycles and
+    a mesh power loss above the input power. Both are said on stderr, beside the summary."""
+    result = subprocess.run([sys.executable, "-m", "gearjax.cli", "simulate", "--preset",
+                             "nasa-art", "--speed-rpm", "3000", "--mu", "2", "--json"],
+                            capture_output=True, text=True, timeout=600, cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    summary = json.loads(result.stdout)
+    assert summary["period_cycles"] == 0
+    warnings = [w for w in result.stderr.splitlines() if "Sainsot" not in w]
+    assert "Traceback" not in result.stderr
+    assert "no periodic response of up to 8 mesh cycles" in warnings[0], result.stderr
+    # (one cycle of a chaotic response: its loss, here about 5 times the input power, is not
+    # reproducible to the digit across machines, so the test reads the sign)
+    efficient = 0 <= summary["efficiency"] <= 1
+    assert len(warnings) == (1 if efficient else 2), result.stderr
+    assert efficient or "is more than the input power" in warnings[1]
+
+
 def test_unstable_cli_reports_and_fails(tmp_path):
     # equal load sharing, no damping, mesh frequency = twice the natural frequency
     result = _cli("simulate", "--preset", "nasa-art", "--speed-rpm", "32236", "--stiffness",

@@ -107,6 +107,7 @@ def run(args) -> None:
     from ..dynamics.efficiency import efficiency
     from ..dynamics.hunting import hunting_period
     from ..dynamics.post import dte_statistics, order_amplitudes
+    from ..dynamics.shooting import MAX_PERIOD
 
     check_outputs(args)
     resolve_contact(args)
@@ -163,6 +164,15 @@ def run(args) -> None:
     if extra.get("contact_loss") and extra.get("contact") == "linear":
         warn("the linear steady state has a tooth pair pulling (DTE <= 0): the teeth "
              "separate; use --contact nonlinear")
+    if extra.get("period_cycles") == 0:
+        warn(f"no periodic response of up to {MAX_PERIOD} mesh cycles here (chaotic, or of a "
+             "longer period): the summary and the samples are one mesh cycle of the settled "
+             "march, not a steady state")
+    if not 0.0 <= summary["efficiency"] <= 1.0:
+        warn(f"the mesh power loss, {power:.4g} W, is more than the input power "
+             f"{float(op.torque) * float(op.speed):.4g} W (efficiency "
+             f"{summary['efficiency']:.4g}): the dynamic loads are far outside the range where "
+             "friction from the nominal kinematics at constant speed holds")
     if args.out:
         write_csv(args.out, columns)
     if args.plot:
