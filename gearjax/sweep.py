@@ -80,6 +80,9 @@ def grid_values(speed_rpm, mu, damping_ratio, torque):
                                    for v in (speed_rpm, mu, damping_ratio, torque))
     for name, arr in (("speed_rpm", speeds), ("mu", mus), ("damping_ratio", zetas),
                       ("torque", torques)):
+        if arr.ndim != 1:
+            raise GearInputError(name, f"an array of shape {arr.shape}", "must be one value or "
+                                 "a flat list of values")
         if arr.size == 0:
             raise GearInputError(name, [], "needs at least one value")
         if np.any(np.diff(arr) <= 0):

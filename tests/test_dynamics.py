@@ -192,6 +192,23 @@ def test_bad_operating_values(pair, curve):
         periodic_response(model, Operating(0.0, TORQUE, 0.1, 0.05))
     with pytest.raises(gearjax.GearInputError, match="damping_ratio"):
         periodic_response(model, Operating(rpm(1000.0), TORQUE, 0.1, float("nan")))
+    # a given mean stiffness (it was "math domain error" and a NaN-to-integer error)
+    stiffness = PairCurve(pair, *curve)
+    for mean in (-1.0, 0.0, float("nan"), float("inf"), [8e8, 9e8]):
+        with pytest.raises(gearjax.GearInputError, match="mean = .*finite number > 0"):
+            DTEModel(stiffness, mean=mean)
+    traced = jax.jit(lambda k: DTEModel(stiffness, mean=k).mean_stiffness)(8e8)
+    assert float(traced) == 8e8
+
+
+def test_sweep_axes_must_be_flat(pair, curve):
+    from gearjax.sweep import sweep
+
+    model = DTEModel(PairCurve(pair, *curve))
+    for kwargs, name in (({"speed_rpm": [[1000.0, 2000.0]]}, "speed_rpm"),
+                         ({"speed_rpm": [1000.0], "mu": [[0.0], [0.1]]}, "mu")):
+        with pytest.raises(gearjax.GearInputError, match=f"{name} = .*shape .*flat list"):
+            sweep(model, **kwargs, torque=[TORQUE], progress=False)
 
 
 def test_a_torque_that_deflects_the_mesh_past_its_range_is_refused(pair, curve):

@@ -87,6 +87,12 @@ class DTEModel(eqx.Module):
         """``mean``: the stiffness's mean ``k_bar`` (N/m) if already known (it is computed
         otherwise, which needs the model's jump phases to be concrete)."""
         self.stiffness = stiffness
+        if mean is not None and not isinstance(mean, jax.core.Tracer):
+            value = np.asarray(mean)
+            if value.dtype.kind not in "iuf" or value.shape != () or not (
+                    np.isfinite(value) and value > 0):
+                raise GearInputError("mean", mean, "must be the mean mesh stiffness, a finite "
+                                     "number > 0 (N/m)")
         self.mean_stiffness = mean_stiffness(stiffness) if mean is None else jnp.asarray(mean)
         self.friction_on_elastic_only = bool(friction_on_elastic_only)
         self.profile_error = profile_error
