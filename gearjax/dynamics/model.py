@@ -172,15 +172,16 @@ def check_load(model: DTEModel, torque, name: str = "torque") -> None:
     merely inaccurate. Traced values are not checked."""
     try:
         torques = np.atleast_1d(np.asarray(torque, dtype=float))
-        xs = np.atleast_1d(np.asarray(model.static_deflection(torques), dtype=float))
         module = float(model.pair.module)
         kbar = float(model.mean_stiffness)
+        # static_deflection's W / k_bar, in NumPy (no XLA program where k_bar is a JAX array)
+        xs = np.asarray(model.pair.transmitted_load(torques), dtype=float) / kbar
     except Exception:  # traced (inside jit, grad or vmap): cannot be checked here
         return
-    bad = np.nonzero(np.broadcast_to(xs, torques.shape) > MAX_DEFLECTION * module)[0]
+    bad = np.nonzero(xs > MAX_DEFLECTION * module)[0]
     if bad.size:
         i = int(bad[0])
-        x = float(np.broadcast_to(xs, torques.shape)[i])
+        x = float(xs[i])
         raise GearInputError(name, float(torques[i]), f"deflects the mesh statically by "
                              f"{x * 1e3:.4g} mm (W / k_bar, with mean stiffness {kbar:.4g} "
                              f"N/m), {x / module:.3g} times the module ({module * 1e3:.4g} mm); "
