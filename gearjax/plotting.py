@@ -274,6 +274,9 @@ def _title(ds, what):
         parts.append(f"T = {float(torque):.4g} N m")
     if zeta is not None and np.ndim(zeta) == 0:
         parts.append(f"zeta = {float(zeta):g}")
+    direction = ds.coords["direction"].values if "direction" in ds.coords else None
+    if direction is not None and np.ndim(direction) == 0:  # one branch of a nonlinear sweep
+        parts.append({"up": "run-up", "down": "coast-down"}.get(str(direction), str(direction)))
     if "backlash_m" in ds.attrs:
         parts.append(f"b = {ds.attrs['backlash_m'] * 1e6:.4g} um")
     if "stiffness_model" in ds.attrs:

@@ -7,6 +7,7 @@ and returns the datasets. ``gearjax sweep`` calls it.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -51,7 +52,9 @@ class StudySettings:
 
 
 def model_for(pair_file: PairFile, s: StudySettings):
-    """``torque -> DTEModel`` (LTCA depends on the load) or one model for all torques."""
+    """``torque -> DTEModel`` (LTCA depends on the load; each torque's model is built once) or
+    one model for all torques."""
+    @functools.cache
     def build(torque: float) -> DTEModel:
         k = build_stiffness(pair_file, s.stiffness, table=s.table, torque=torque,
                             mean=s.mean_stiffness, form=s.stiffness_form)
@@ -79,8 +82,8 @@ def run_study(pair_file: PairFile, s: StudySettings, out: str | Path, progress: 
         try:
             study = _torque_study(pool, build, s, log)
             results = _compute(pair_file, s, progress, log, build)
-            model = build(s.torque[0]) if callable(build) and not isinstance(build, DTEModel) \
-                else build
+            per_torque = callable(build) and not isinstance(build, DTEModel)
+            model = [build(float(t)) for t in s.torque] if per_torque else build
             folder.add("sweep.nc", netcdf_bytes(results["sweep"]))
             if study is not None:
                 results["torque_study"] = study.result()
@@ -152,18 +155,21 @@ def _torque_study(pool, build, s: StudySettings, log):
                        bearings=first)
 
 
-def figure_inputs(results: dict, model: DTEModel) -> dict:
+def figure_inputs(results: dict, model: DTEModel | list[DTEModel]) -> dict:
     """What :func:`gearjax.study_figures.figure_jobs` draws a study's figures from: the
-    datasets and the model's mesh stiffness over one cycle."""
+    datasets and the mesh stiffness over one cycle of ``model`` (a list: one model per torque
+    of the sweep, for a stiffness that depends on the load)."""
     from .stiffness import evaluate
 
     phase = np.arange(512) / 512
-    return {"ds": results["sweep"], "stiffness": (phase, np.asarray(evaluate(model.stiffness,
-                                                                             phase))),
+    models = model if isinstance(model, list | tuple) else [model]
+    pairs = np.stack([np.asarray(evaluate(m.stiffness, phase)) for m in models])
+    return {"ds": results["sweep"], "stiffness": (phase, pairs if len(models) > 1 else pairs[0]),
             "study": results.get("torque_study")}
 
 
-def write_figures(results: dict, model: DTEModel, folder: OutputFolder) -> list[Path]:
+def write_figures(results: dict, model: DTEModel | list[DTEModel],
+                  folder: OutputFolder) -> list[Path]:
     """Stage every figure of a study in ``folder`` (written when it is published), drawn in
     this process."""
     drawn = FigureWorker(start=False).draw(figure_inputs(results, model))

@@ -17,14 +17,27 @@ from . import plotting
 Job = tuple[str, Callable]
 
 
+MAX_TORQUE_PANELS = 6
+"""A sweep over more torques draws this many of them (evenly spread, the first and the last
+among them) on the figures with one panel per torque; their titles say so."""
+
+
 def figure_jobs(ds, stiffness, study=None) -> list[Job]:
     """The figures of a sweep ``ds`` and, where there is one, of its torque ``study``, in the
     order they are written.
 
+    A sweep over several torques draws every torque: the curves against speed one line per
+    torque, the nonlinear response curves, bifurcation and free-flight maps, the stiffness
+    (when it depends on the load) and the DTE histories one panel per torque (at most
+    :data:`MAX_TORQUE_PANELS`); the order, frequency and difference maps show the first torque
+    (their titles say which).
+
     Args:
         ds: the sweep dataset (:func:`gearjax.sweep.sweep`, or the nonlinear or six-DOF one).
         stiffness: ``(phase, pairs)``: the mesh stiffness of each tooth pair (N/m, ``pairs``
-            of shape ``(phases, pairs)``) over one cycle, for ``stiffness.png``.
+            of shape ``(phases, pairs)``, or ``(torques, phases, pairs)`` for a stiffness that
+            depends on the load, one per torque of ``ds``) over one cycle, for
+            ``stiffness.png``.
         study: the torque study's dataset (its torque figures replace the sweep's), or None.
     """
     jobs = sweep_jobs(ds, stiffness, study is not None)
@@ -51,7 +64,7 @@ def sweep_jobs(ds, stiffness, torque_study: bool = False) -> list[Job]:
 
     if "direction" in ds.dims:
         jobs += _nonlinear_jobs(ds)
-        ds = ds.sel(direction=ds.direction.values[0])
+        ds = ds.sel(direction=ds.direction.values[0])  # (the titles say which)
     if "damping_ratio" in ds.dims:
         ds = ds.isel(damping_ratio=0)
     if "bearing_stiffness_n_per_m" in ds.dims:  # every case on one figure, the rest the first
@@ -59,7 +72,8 @@ def sweep_jobs(ds, stiffness, torque_study: bool = False) -> list[Job]:
         jobs.append(("bearing_stiffness.png", lambda: plotting.bearing_stiffness_curves(one)))
         ds = ds.isel(bearing_stiffness_n_per_m=0)
 
-    # every torque on the line plots; the maps show the first torque (their titles say which)
+    # every torque on the line plots and panels; the maps show the first torque (their
+    # titles say which)
     full = ds
     median_rpm = float(np.median(ds.speed_rpm))
     add("ptp_vs_speed.png", lambda: plotting.ptp_vs_speed(full))
@@ -71,40 +85,88 @@ def sweep_jobs(ds, stiffness, torque_study: bool = False) -> list[Job]:
             add("efficiency_vs_torque.png", lambda: plotting.efficiency_curves(
                 full.sel(speed_rpm=median_rpm, method="nearest").expand_dims("speed_rpm"),
                 "torque_n_m"))
-    if "torque_n_m" in ds.dims:
-        ds = ds.isel(torque_n_m=0)
-
-    amp = np.asarray(ds["order_amplitude_m"])
+    first = ds.isel(torque_n_m=0) if "torque_n_m" in ds.dims else ds
+    amp = np.asarray(first["order_amplitude_m"])
     finite = amp[np.isfinite(amp) & (amp > 0)]
     vmax = float(np.log10(finite.max())) if finite.size else None
     vmin = vmax - 4 if vmax is not None else None
     mus = [float(m) for m in np.atleast_1d(ds.mu.values)]
     for mu in mus:
         add(f"order_rpm_mu{mu:g}.png",
-            lambda mu=mu: plotting.order_map(ds, mu, vmin=vmin, vmax=vmax))
+            lambda mu=mu: plotting.order_map(first, mu, vmin=vmin, vmax=vmax))
         add(f"frequency_rpm_mu{mu:g}.png",
-            lambda mu=mu: plotting.frequency_map(ds, mu, vmin=vmin, vmax=vmax))
-        add(f"waterfall_mu{mu:g}.png", lambda mu=mu: plotting.waterfall(ds, mu))
+            lambda mu=mu: plotting.frequency_map(first, mu, vmin=vmin, vmax=vmax))
+        add(f"waterfall_mu{mu:g}.png", lambda mu=mu: plotting.waterfall(first, mu))
     if 0.0 in mus and len(mus) > 1:
         for kind in ("order", "frequency"):
             add(f"difference_{kind}.png",
-                lambda kind=kind: plotting.difference_map(ds, max(mus), 0.0, kind))
+                lambda kind=kind: plotting.difference_map(first, max(mus), 0.0, kind))
     if "pinion_bearing_oloa_n" in ds:
-        jobs += _bearing_jobs(ds)
-    add("stiffness.png", lambda: _stiffness(ds, *stiffness))
-    add("dte_histories.png", lambda: _dte_histories(ds, max(mus)))
+        jobs += _bearing_jobs(first)
+    jobs.append(("stiffness.png", lambda: _stiffness(ds, *stiffness)))
+    jobs.append(("dte_histories.png", lambda: torque_panels(
+        ds, lambda one, ax: _dte_histories(one, max(mus), ax))))
     return jobs
 
 
+def torque_panels(ds, draw):
+    """The Figure of ``draw(one, ax)`` (which draws the dataset ``one`` of one torque into
+    ``ax`` with its full title): one panel per torque of ``ds`` (at most
+    :data:`MAX_TORQUE_PANELS`), each titled by its torque under the figure's common title; a
+    ``ds`` without a torque axis (or with one torque) is drawn as it is, in one Axes."""
+    import matplotlib.pyplot as plt
+
+    from .units import unit_factor
+
+    if "torque_n_m" not in ds.dims or ds.sizes["torque_n_m"] == 1:
+        one = ds.isel(torque_n_m=0) if "torque_n_m" in ds.dims else ds
+        return draw(one, None).figure
+    n = ds.sizes["torque_n_m"]
+    shown = np.unique(np.round(np.linspace(0, n - 1, min(n, MAX_TORQUE_PANELS))).astype(int))
+    fig, axes = plt.subplots(len(shown), 1, figsize=(7, 1.2 + 2.6 * len(shown)), sharex=True,
+                             layout="constrained", squeeze=False)
+    common, first_labels = "", None
+    for ax, i in zip(axes[:, 0], shown, strict=True):
+        one = ds.isel(torque_n_m=int(i))
+        draw(one, ax)
+        labels = ax.get_legend_handles_labels()[1]
+        if first_labels is None:
+            first_labels = labels
+        elif labels == first_labels and ax.get_legend() is not None:
+            ax.get_legend().remove()  # the first panel's legend serves
+        torque = float(one.torque_n_m)
+        tag = f"T = {torque:.4g} N m"
+        common = ax.get_title().replace(f", {tag}", "")
+        ax.set_title(f"{tag} ({torque / unit_factor('lbf*in', 'torque'):.4g} lbf in)",
+                     fontsize=9)
+        if ax is not axes[-1, 0]:
+            ax.set_xlabel("")
+    if len(shown) < n:
+        common += f" ({len(shown)} of {n} torques shown)"
+    fig.suptitle(common, fontsize=9)
+    return fig
+
+
 def _stiffness(ds, phase, pairs):
+    """Each pair's stiffness over a cycle; one panel per torque where it depends on the load."""
     pairs = np.asarray(pairs)
-    ax = plotting.stiffness_history(phase, pairs.sum(-1), pairs)
-    ax.set_title(plotting.title(ds, "mesh stiffness"), fontsize=9)
-    return ax
+    if "direction" in ds.coords and "direction" not in ds.dims:
+        ds = ds.drop_vars("direction")  # (the stiffness is the same on both branches)
+
+    def draw(one, ax, pairs=pairs):
+        ax = plotting.stiffness_history(phase, pairs.sum(-1), pairs, ax=ax)
+        ax.set_title(plotting.title(one, "mesh stiffness"), fontsize=9)
+        return ax
+
+    if pairs.ndim == 2:  # one stiffness for every torque: the title names none
+        if "torque_n_m" in ds.dims:
+            ds = ds.isel(torque_n_m=0, drop=ds.sizes["torque_n_m"] > 1)
+        return torque_panels(ds, draw)
+    index = {float(t): i for i, t in enumerate(np.asarray(ds.torque_n_m))}
+    return torque_panels(ds, lambda one, ax: draw(one, ax, pairs[index[float(one.torque_n_m)]]))
 
 
-def _dte_histories(ds, mu):
-    ax = None
+def _dte_histories(ds, mu, ax=None):
     rpm = np.asarray(ds.speed_rpm)
     for target in (rpm[0], np.median(rpm), rpm[-1]):
         sel = ds.sel(speed_rpm=target, method="nearest")
@@ -139,14 +201,17 @@ def _bearing_jobs(ds) -> list[Job]:
 
 
 def _nonlinear_jobs(ds) -> list[Job]:
-    """Response curves (up/down, linear overlaid), bifurcation diagram, free-flight map."""
-    for dim in ("torque_n_m", "damping_ratio"):
-        if dim in ds.dims:
-            ds = ds.isel({dim: 0})
+    """Response curves (up/down, linear overlaid), bifurcation diagram, free-flight map: one
+    panel per torque."""
+    if "damping_ratio" in ds.dims:
+        ds = ds.isel(damping_ratio=0)
     return [
-        ("response_ptp.png", lambda: plotting.response_curves(ds, "dte_ptp_m").figure),
-        ("response_dynamic_factor.png",
-         lambda: plotting.response_curves(ds, "dynamic_factor").figure),
-        ("bifurcation.png", lambda: plotting.bifurcation(ds).figure),
-        ("free_flight.png", lambda: plotting.free_flight_map(ds).figure),
+        ("response_ptp.png", lambda: torque_panels(
+            ds, lambda one, ax: plotting.response_curves(one, "dte_ptp_m", ax))),
+        ("response_dynamic_factor.png", lambda: torque_panels(
+            ds, lambda one, ax: plotting.response_curves(one, "dynamic_factor", ax))),
+        ("bifurcation.png", lambda: torque_panels(
+            ds, lambda one, ax: plotting.bifurcation(one, ax=ax))),
+        ("free_flight.png", lambda: torque_panels(
+            ds, lambda one, ax: plotting.free_flight_map(one, ax))),
     ]

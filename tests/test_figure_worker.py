@@ -1,5 +1,6 @@
 """The second process that draws half a study's figures (gearjax.figure_worker): the same bytes
-as drawn here, no JAX there, and every figure still drawn when it fails or dies."""
+as drawn here, no JAX there, and every figure still drawn when it fails or dies. And what the
+figures of a sweep over several torques show: every torque, each panel its own torque's data."""
 
 import numpy as np
 import pytest
@@ -93,3 +94,79 @@ def test_a_figure_that_fails_there_raises_here(small):
         FigureWorker(start=False).draw(broken)
     with FigureWorker() as worker, pytest.raises(KeyError, match="dte_m"):
         worker.draw(broken)
+
+
+def _nonlinear_like(ds):
+    """The linear three-torque sweep dressed as a nonlinear one (both branches, the variables
+    the nonlinear figures read), the down branch and each torque told apart by their values."""
+    import xarray as xr
+
+    down = ds.assign(dte_ptp_m=ds["dte_ptp_m"] * 3)
+    nl = xr.concat([ds, down], xr.DataArray(["up", "down"], dims="direction", name="direction"))
+    ptp = nl["dte_ptp_m"]
+    return nl.assign(
+        dynamic_factor=1 + ptp / float(ptp.max()), dte_ptp_linear_m=ptp * 0.9,
+        poincare_dte_m=ptp.expand_dims(cycle=np.arange(8), axis=-1),
+        free_flight_fraction=ptp * 0, back_contact=(ptp * 0).astype(int),
+    ).assign_attrs(backlash_m=60e-6)
+
+
+def _lines(ax):
+    return [np.asarray(line.get_ydata(), float) for line in ax.get_lines()
+            if len(line.get_ydata()) > 1]
+
+
+def test_a_sweep_over_torques_draws_each_torque_in_its_own_panel(inputs):
+    """Response curves, bifurcation and free-flight maps, stiffness and DTE histories of a
+    nonlinear sweep over three torques: one panel per torque, titled by it, each showing that
+    torque's values (not the first torque's three times); the curves against speed draw every
+    torque; a figure of one branch says which."""
+    import matplotlib.pyplot as plt
+
+    ds = _nonlinear_like(inputs["ds"])
+    torques = np.asarray(ds.torque_n_m)
+    phase = np.linspace(0, 1, 64, endpoint=False)
+    per_torque = np.stack([np.stack([np.where(phase < 0.6, t * 1e7, 0.0), np.full(64, 1e9)],
+                                    -1) for t in torques])
+    jobs = dict(figure_jobs(ds, (phase, per_torque)))
+    for name in ("response_ptp.png", "response_dynamic_factor.png", "bifurcation.png",
+                 "free_flight.png", "stiffness.png", "dte_histories.png"):
+        fig = jobs[name]()
+        assert len(fig.axes) == 3, name
+        for ax, t in zip(fig.axes, torques, strict=True):
+            assert ax.get_title().startswith(f"T = {t:.4g} N m ("), name
+        assert "NASA-ART" in fig.get_suptitle() and "T = " not in fig.get_suptitle(), name
+        plt.close(fig)
+    fig = jobs["response_ptp.png"]()
+    for ax, t in zip(fig.axes, torques, strict=True):  # first line: mu = 0, run-up
+        want = np.asarray(ds["dte_ptp_m"].sel(torque_n_m=t, mu=0.0, direction="up")) * 1e6
+        np.testing.assert_allclose(_lines(ax)[0], want, rtol=1e-12)
+    assert fig.axes[0].get_legend() is not None and fig.axes[1].get_legend() is None
+    fig = jobs["stiffness.png"]()
+    for ax, t in zip(fig.axes, torques, strict=True):  # total, then the pair that changes
+        np.testing.assert_allclose(_lines(ax)[1], np.where(phase < 0.6, t * 10, 0.0))
+    fig = jobs["ptp_vs_speed.png"]()
+    labels = fig.axes[0].get_legend_handles_labels()[1]
+    assert all(any(f"T = {t:.4g} N m" in x for x in labels) for t in torques)
+    assert "run-up" in fig.axes[0].get_title()
+    plt.close("all")
+
+
+def test_more_torques_than_panels_are_spread_and_counted(inputs):
+    import matplotlib.pyplot as plt
+
+    from gearjax.study_figures import MAX_TORQUE_PANELS, torque_panels
+
+    ds = inputs["ds"].isel(torque_n_m=[0, 1, 2, 0, 1, 2, 0, 1])
+    ds = ds.assign_coords(torque_n_m=np.arange(1.0, 9.0) * 100)
+    fig = torque_panels(ds, lambda one, ax: plotting_ptp(one, ax))
+    shown = [float(ax.get_title().split()[2]) for ax in fig.axes]
+    assert len(shown) == MAX_TORQUE_PANELS and shown[0] == 100 and shown[-1] == 800
+    assert f"({MAX_TORQUE_PANELS} of 8 torques shown)" in fig.get_suptitle()
+    plt.close(fig)
+
+
+def plotting_ptp(one, ax):
+    from gearjax import plotting
+
+    return plotting.ptp_vs_speed(one, ax)
