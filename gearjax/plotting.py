@@ -132,11 +132,25 @@ def frequency_map(ds, mu, ax=None, vmin=None, vmax=None):
     ax.set_ylabel("frequency (kHz)")
     ax.set_title(_title(ds, f"frequency vs rpm, {_mu(ds, mu)}"), fontsize=9)
     if "natural_frequency_hz" in ds.attrs:
-        ax.axhline(ds.attrs["natural_frequency_hz"] / 1e3, color="red", lw=0.8, ls="--",
+        ax.axhline(natural_frequency_hz(ds) / 1e3, color="red", lw=0.8, ls="--",
                    label="natural frequency")
         ax.legend(loc="upper left", fontsize=8)
     _mark_contact_loss(ax, ds, mu)
     return ax
+
+
+def natural_frequency_hz(ds) -> float:
+    """The natural frequency ``sqrt(k_bar / m_e) / 2 pi`` of ``ds`` (a sweep dataset at one
+    torque, or one whose torques share it)."""
+    hz = np.atleast_1d(ds.attrs["natural_frequency_hz"])
+    if hz.size == 1:
+        return float(hz[0])
+    torque = ds.coords["torque_n_m"].values if "torque_n_m" in ds.coords else None
+    if torque is None or np.ndim(torque) != 0:
+        raise ValueError("the natural frequency differs between this sweep's torques: select "
+                         "one torque first")
+    loads = np.asarray(ds.attrs["stiffness_load_torque_n_m"])
+    return float(hz[int(np.argmin(np.abs(loads - float(torque))))])
 
 
 def waterfall(ds, mu, ax=None):

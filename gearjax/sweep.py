@@ -188,7 +188,8 @@ def sweep(
         if bar is not None:
             bar.close()
     return _dataset(models[0], {k: np.stack(v) for k, v in out.items()}, torques, zetas, mus,
-                    speeds, samples_per_cycle, orders, groups, len(devices), bearings)
+                    speeds, samples_per_cycle, orders, groups, len(devices), bearings,
+                    models=models)
 
 
 class SpeedGroup(NamedTuple):
@@ -286,9 +287,20 @@ def _progress(enabled: bool, total: int):
     return tqdm(total=total, desc="sweep", unit="chunk")
 
 
+def _per_torque_means(models) -> dict:
+    """The mean mesh stiffness and natural frequency: one number, or one per torque (in the
+    order of ``torque_n_m``) where they differ (an LTCA stiffness not scaled to a mean)."""
+    means = np.array([float(m.mean_stiffness) for m in models])
+    hz = np.array([float(m.natural_frequency()) / (2 * np.pi) for m in models])
+    if np.ptp(means) <= 1e-12 * means.max():
+        means, hz = means[0], hz[0]
+    return {"mean_stiffness_n_per_m": means, "natural_frequency_hz": hz}
+
+
 def _dataset(model, out, torques, zetas, mus, speeds, m, orders, groups, n_devices,
-             bearings=None):
-    """The sweep dataset; ``groups``: the :class:`SpeedGroup` s, or one substep count."""
+             bearings=None, models=None):
+    """The sweep dataset; ``groups``: the :class:`SpeedGroup` s, or one substep count;
+    ``models``: the model of each torque (``model`` serves all when None)."""
     from . import __version__
 
     dims = ["torque_n_m", "damping_ratio", "mu", "speed_rpm"]
@@ -361,8 +373,7 @@ def _dataset(model, out, torques, zetas, mus, speeds, m, orders, groups, n_devic
         "stiffness_form": getattr(unwrap(model.stiffness), "form", "secant"),
         "stiffness_load_torque_n_m": (torques if model_name(model.stiffness).startswith("ltca")
                                       else np.asarray([], dtype=float)),
-        "mean_stiffness_n_per_m": float(model.mean_stiffness),
-        "natural_frequency_hz": float(model.natural_frequency()) / (2 * np.pi),
+        **_per_torque_means(models or [model]),
         "friction_on_elastic_only": int(model.friction_on_elastic_only),
         "friction_law": model.friction.describe(),
         "mu_meaning": mu_name,

@@ -292,10 +292,11 @@ def nonlinear_sweep(
     n_chunks = math.ceil(speeds.size / CHUNK)
     bar = _progress(progress, n_lines * n_chunks)
     try:
-        first = None
+        first, models = None, []
         for it, t in enumerate(torques):
             lin = model(float(t)) if callable(model) and not isinstance(model, DTEModel) else model
             check_load(lin, t)
+            models.append(lin)
             contact = Contact.from_pair(lin.pair, backlash, back_side_phase)
             nl = NonlinearModel(lin, contact)
             first = nl if first is None else first
@@ -389,7 +390,7 @@ def nonlinear_sweep(
         for key, v in parts.items():
             arr[key] = v
         stacked[k] = arr
-    return _dataset(first, stacked, dirs, torques, zetas, mus, speeds, m, orders)
+    return _dataset(first, stacked, dirs, torques, zetas, mus, speeds, m, orders, models)
 
 
 def _start(width: int, placement):
@@ -430,7 +431,8 @@ def _progress(enabled, total):
     return progress(enabled and total > 1, total)
 
 
-def _dataset(nl: NonlinearModel, out, dirs, torques, zetas, mus, speeds, m, orders):
+def _dataset(nl: NonlinearModel, out, dirs, torques, zetas, mus, speeds, m, orders,
+             models=None):
     from .sweep import _dataset as linear_dataset
 
     xs = out["xs"][..., None]
@@ -443,7 +445,7 @@ def _dataset(nl: NonlinearModel, out, dirs, torques, zetas, mus, speeds, m, orde
             nl.linear, {"dte_m": dte[i], "order_amplitude_m": np.asarray(
                 order_amplitudes(np.nan_to_num(dte[i]), orders)),
                 "floquet_multiplier_abs": out["lam"][i], "stable": stable[i]},
-            torques, zetas, mus, speeds, m, orders, 0, 1)
+            torques, zetas, mus, speeds, m, orders, 0, 1, models=models)
         per_dir.append(base)
     ds = xr.concat(per_dir, dim=xr.DataArray(list(dirs), dims="direction", name="direction"))
     dims = list(ds["dte_ptp_m"].dims)

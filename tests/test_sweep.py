@@ -76,6 +76,33 @@ def test_ptp_grows_with_torque_and_friction():
     assert ptp.dims == ("torque_n_m", "mu")
     assert np.all(np.diff(ptp.sel(mu=0.0)) > 0) and np.all(np.diff(ptp.sel(mu=0.1)) > 0)
     assert np.all(ptp.sel(mu=0.1) > ptp.sel(mu=0.0))
+    assert np.ndim(ds.attrs["mean_stiffness_n_per_m"]) == 0  # (scaled: one mean for all)
+
+
+def test_a_load_dependent_mean_is_recorded_per_torque():
+    """The LTCA not scaled to a mean stiffens with the load: the dataset records each torque's
+    mean stiffness and natural frequency (not the first torque's for all), and the frequency
+    map of a torque draws that torque's natural frequency."""
+    import matplotlib.pyplot as plt
+
+    from gearjax import plotting
+
+    pf = gearjax.load_preset("nasa-art")
+    models = {t: DTEModel(build_stiffness(pf, "ltca", torque=t)) for t in TORQUE * np.array(
+        [0.25, 1.5])}
+    ds = sweep(models.__getitem__, [2000.0, 3000.0], [0.0], [0.05], list(models),
+               progress=False)
+    means = np.array([float(m.mean_stiffness) for m in models.values()])
+    assert means[1] > 1.01 * means[0]  # (the premise: the mean depends on the load)
+    np.testing.assert_allclose(ds.attrs["mean_stiffness_n_per_m"], means, rtol=1e-12)
+    hz = [float(m.natural_frequency()) / (2 * np.pi) for m in models.values()]
+    np.testing.assert_allclose(ds.attrs["natural_frequency_hz"], hz, rtol=1e-12)
+    for i, want in enumerate(hz):
+        ax = plotting.frequency_map(ds.isel(torque_n_m=i), 0.0)
+        assert float(ax.get_lines()[0].get_ydata()[0]) == pytest.approx(want / 1e3, rel=1e-12)
+        plt.close(ax.figure)
+    with pytest.raises(ValueError, match="select one torque"):
+        plotting.natural_frequency_hz(ds)
 
 
 def test_unstable_points_are_flagged():
