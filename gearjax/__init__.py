@@ -1,10 +1,16 @@
 """gearjax: a differentiable JAX model of spur-gear-pair dynamics with sliding friction.
 
 Importing gearjax turns on JAX's float64 mode (``jax_enable_x64``): transmission errors are
-micrometres on top of metre-scale geometry, and single precision is not enough for them.
+micrometres on top of metre-scale geometry, and single precision is not enough for them. It
+also selects XLA's older CPU fusion emitters, which compile gearjax's programs faster, where
+that is safe (:mod:`gearjax.xla_options`).
 """
 
 import sys as _sys
+
+from .xla_options import prefer_older_fusion_emitters as _prefer_older_fusion_emitters
+
+_prefer_older_fusion_emitters()  # (before JAX starts its backend: gearjax/xla_options.py)
 
 try:
     import jax as _jax

@@ -248,6 +248,53 @@ def test_bad_notice_settings_are_refused(name, value, monkeypatch, capsys):
         "must be 1 (show), 0 (hide) or unset (shown on a terminal)")]
 
 
+def test_older_fusion_emitters_only_where_safe():
+    """XLA_FLAGS gains the older CPU fusion emitters for a tested jaxlib, keeping the user's
+    own flags; not for another jaxlib (XLA aborts on a flag it does not know), not where the
+    user named the flag, not once the backend runs, not with GEARJAX_XLA_OLDER_EMITTERS=0;
+    =1 forces it."""
+    from gearjax.xla_options import FLAG, TESTED_JAXLIB, prefer_older_fusion_emitters
+
+    def run(env, version=TESTED_JAXLIB[0], started=False):
+        env = dict(env)
+        return prefer_older_fusion_emitters(env, version, started), env.get("XLA_FLAGS")
+
+    own = "--xla_force_host_platform_device_count=2"
+    assert run({}) == (True, FLAG)
+    assert run({"XLA_FLAGS": own}) == (True, f"{own} {FLAG}")
+    assert run({}, "0.11.0") == (False, None)
+    assert run({"GEARJAX_XLA_OLDER_EMITTERS": "1"}, "0.11.0") == (True, FLAG)
+    assert run({"GEARJAX_XLA_OLDER_EMITTERS": "0"}) == (False, None)
+    mine = "--xla_cpu_use_fusion_emitters=true"
+    assert run({"XLA_FLAGS": mine}) == (False, mine)
+    assert run({}, started=True) == (False, None)
+
+
+def test_importing_gearjax_selects_them_before_the_backend_starts():
+    import os
+
+    from gearjax.xla_options import FLAG, TESTED_JAXLIB
+
+    code = ("import os, jaxlib.version, gearjax, jax\n"
+            "jax.numpy.ones(2).block_until_ready()\n"
+            "print(jaxlib.version.__version__, repr(os.environ.get('XLA_FLAGS')))\n")
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("XLA_FLAGS", "GEARJAX_XLA_OLDER_EMITTERS")}
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
+                       timeout=300)
+    assert r.returncode == 0, r.stderr[-2000:]
+    version, flags = r.stdout.split(maxsplit=1)
+    assert flags.strip() == (repr(FLAG) if version in TESTED_JAXLIB else "None")
+
+
+def test_a_bad_older_emitters_choice_is_refused(monkeypatch, capsys):
+    monkeypatch.setenv("GEARJAX_XLA_OLDER_EMITTERS", "yes")
+    assert main(["geometry", "--preset", "nasa-art", "--json"]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and err[0].startswith(
+        "gearjax: error: GEARJAX_XLA_OLDER_EMITTERS = 'yes': must be 1")
+
+
 def test_human_summary_formats_every_value(capsys):
     from gearjax.cli.common import print_summary
 

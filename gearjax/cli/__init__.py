@@ -79,6 +79,17 @@ def use_cpu_cores() -> None:
         pass
 
 
+def _check_xla_choice() -> None:
+    """``GEARJAX_XLA_OLDER_EMITTERS`` (:mod:`gearjax.xla_options`) is 0, 1 or unset."""
+    from ..xla_options import ENVIRONMENT
+
+    chosen = os.environ.get(ENVIRONMENT)
+    if chosen is not None and chosen.strip() not in ("", "0", "1"):
+        raise GearInputError(ENVIRONMENT, chosen, "must be 1 (XLA's older CPU fusion emitters "
+                             "with any jaxlib), 0 (XLA's default) or unset (the older ones with "
+                             "the jaxlib versions they were measured with)")
+
+
 def _notices_wanted(args) -> bool:
     """Compile notices on a terminal (not with ``--quiet``); ``GEARJAX_COMPILE_NOTICES=1``
     or ``0`` decides instead where set (a log file, a pipe: stderr then stays the error line
@@ -109,6 +120,7 @@ def main(argv: list[str] | None = None) -> int:
     """Run one command; returns the exit status (see the module docstring)."""
     use_cpu_cores()
     try:
+        _check_xla_choice()
         parser = build_parser()
         args, extra = parser.parse_known_args(argv)
         if extra:  # name the command's own help, not the program's
