@@ -3,12 +3,13 @@ them in about two thirds of the time.
 
 gearjax's programs are loops (scans over speed, Newton iterations, substep maps) around small
 elementwise fusions. With jaxlib 0.10.2 on a 2-core CPU, XLA's newer MLIR fusion emitters,
-its default, spent 64-74 s compiling the programs of ``tests/test_dynamics.py`` and
-``tests/test_stiffness.py``, and its older emitters (``--xla_cpu_use_fusion_emitters=false``)
-43-45 s. The results agree to rounding: ``sweep.nc`` of the main job within 1e-12 of each
-variable's largest value, the discrete verdicts (period, stability, contact loss) identical.
-Warm run times were the same within this machine's noise
-(``experiments/benchmarks/RESULTS.md``, session 19).
+its default, spent 59-74 s compiling the programs of ``tests/test_dynamics.py`` and
+``tests/test_stiffness.py`` (cold caches, four runs), and its older emitters
+(``--xla_cpu_use_fusion_emitters=false``) 40-45 s in runs alternating with those. The results
+agree to rounding: ``sweep.nc`` of the main job within 1e-12 of each variable's largest value,
+the discrete verdicts (period, stability, contact loss) and the figures identical. Warm run
+times were the same within this machine's noise (``experiments/benchmarks/RESULTS.md``,
+session 19).
 
 :func:`prefer_older_fusion_emitters` adds the flag to ``XLA_FLAGS`` when gearjax is imported,
 before JAX starts its backend (XLA reads the variable then), and only where it is safe:
