@@ -104,7 +104,7 @@ def test_simulate_march_cli(tmp_path, capsys):
     assert summary["method"] == "march"
 
 
-def test_sweep_cli_small(tmp_path):
+def test_sweep_cli_small(tmp_path, capsys):
     out = tmp_path / "run"
     assert main(["sweep", "--speed-rpm", "2000:6000:500", "--mu", "0,0.1", "--out", str(out),
                  "--quiet", "--contact", "linear"]) == 0
@@ -112,6 +112,20 @@ def test_sweep_cli_small(tmp_path):
     assert ds.sizes["speed_rpm"] == 9 and list(ds.mu.values) == [0.0, 0.1]
     assert (out / "order_rpm_mu0.1.png").exists() and (out / "difference_order.png").exists()
     assert (out / "ptp_vs_torque.png").exists()
+    assert "efficiency outside" not in capsys.readouterr().err
+
+
+def test_sweep_says_where_the_loss_exceeds_the_input_power(tmp_path, capsys):
+    """At mu = 2 the linear model's mesh power loss exceeds the input power at some speeds
+    (efficiency < 0): the sweep keeps the numbers and says how many points, on stderr."""
+    out = tmp_path / "run"
+    assert main(["sweep", "--speed-rpm", "2000:6000:500", "--mu", "0,2", "--out", str(out),
+                 "--quiet", "--contact", "linear"]) == 0
+    err = capsys.readouterr().err
+    for name in ("sweep.nc", "torque_study.nc"):
+        eff = xr.open_dataset(out / name, engine="h5netcdf")["efficiency"].values
+        bad = int((np.isfinite(eff) & ((eff < 0) | (eff > 1))).sum())
+        assert bad > 0 and f"{name}: at {bad} of {eff.size} points the mesh power loss" in err
 
 
 @pytest.mark.parametrize("args, key", [

@@ -26,6 +26,7 @@ from .common import (
     number_list,
     quantity,
     range_or_list,
+    warn,
 )
 from .contact import add_contact_options, contact_for
 from .six_dof import add_dof_options, bearings_for, resolve_contact
@@ -89,6 +90,20 @@ def _estimate(args, points: int, n: int, quiet: bool) -> None:
     if points > 20_000 or size > 100e6:
         print(f"gearjax: sweep of {points:,} points: about {size / 1e6:,.0f} MB of netCDF and "
               f"{seconds / 60:.1f} min on 2 CPU cores (rough)", file=sys.stderr)
+
+
+def _warn_efficiency(name: str, ds) -> None:
+    """Warn (stderr) where a point's mesh power loss exceeds its input power: an efficiency
+    outside [0, 1] is no physical steady state of this model (absurd friction)."""
+    if ds is None or "efficiency" not in ds:
+        return
+    eff = np.asarray(ds["efficiency"], dtype=float)
+    bad = np.isfinite(eff) & ((eff < 0) | (eff > 1))
+    if bad.any():
+        warn(f"{name}: at {int(bad.sum())} of {eff.size} points the mesh power loss is more "
+             f"than the input power (efficiency outside [0, 1], from {eff[bad].min():.4g} to "
+             f"{eff[bad].max():.4g}): the dynamic loads there are far outside the range where "
+             "friction from the nominal kinematics at constant speed holds")
 
 
 def run(args) -> None:
@@ -157,5 +172,7 @@ def run(args) -> None:
                         log=(lambda *a: None) if args.quiet else print)
     for path in results["files"]:
         print(path)
+    for name in ("sweep", "torque_study"):
+        _warn_efficiency(f"{name}.nc", results.get(name))
     if not args.quiet:
         print(f"done in {time.perf_counter() - start:.1f} s")
