@@ -264,7 +264,9 @@ def eigen_rate(model: DTEModel, speeds, mu=0.0, zeta=0.0) -> float:
     """
     slowest = float(np.min(np.asarray(speeds)))
     r = float(model.frequency_ratio(slowest))
-    t = model.slot_terms(jnp.linspace(0.0, 1.0, 257))
+    # 256 phases of the (periodic) cycle: the shape of the CLI's default output samples, so
+    # that one compiled mesh-terms program serves both
+    t = model.slot_terms(jnp.arange(256) / 256)
     b0 = np.asarray(t["kappa"]).sum(-1)
     b1 = np.abs(np.asarray(t["sigma_beta"] * t["kappa"]).sum(-1))
     mu_max = float(np.max(np.asarray(mu)))
