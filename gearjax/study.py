@@ -159,11 +159,12 @@ def figure_inputs(results: dict, model: DTEModel | list[DTEModel]) -> dict:
     """What :func:`gearjax.study_figures.figure_jobs` draws a study's figures from: the
     datasets and the mesh stiffness over one cycle of ``model`` (a list: one model per torque
     of the sweep, for a stiffness that depends on the load)."""
-    from .stiffness import evaluate
+    from .stiffness import evaluate_chunked
 
     phase = np.arange(512) / 512
     models = model if isinstance(model, list | tuple) else [model]
-    pairs = np.stack([np.asarray(evaluate(m.stiffness, phase)) for m in models])
+    # (in calls of 256 phases: the program the sweep compiled for its substep bound serves)
+    pairs = np.stack([evaluate_chunked(m.stiffness, phase) for m in models])
     return {"ds": results["sweep"], "stiffness": (phase, pairs if len(models) > 1 else pairs[0]),
             "study": results.get("torque_study")}
 

@@ -83,10 +83,12 @@ def substeps_for(model: NonlinearModel, speeds, zetas, samples_per_cycle: int) -
     """
     lin = model.linear
     r = float(lin.frequency_ratio(float(np.min(np.asarray(speeds)))))
-    tau = np.linspace(0.0, 1.0, 257)
-    from ..stiffness import evaluate
+    from ..stiffness import evaluate_chunked
 
-    b_max = 2.0 * float(np.max(np.asarray(evaluate(lin.stiffness, jnp.asarray(tau))).sum(-1))
+    # one period in one compiled call of evaluate_chunked's size, which the study's stiffness
+    # figure also uses
+    tau = np.arange(256) / 256
+    b_max = 2.0 * float(np.max(evaluate_chunked(lin.stiffness, tau).sum(-1))
                         / float(lin.mean_stiffness))
     zeta = float(np.max(np.asarray(zetas)))
     rate = r * (math.sqrt(b_max) + 2 * zeta * b_max)

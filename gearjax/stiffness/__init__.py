@@ -3,6 +3,7 @@
 from ._model import Scaled as Scaled
 from ._model import StiffnessModel as StiffnessModel
 from ._model import evaluate as evaluate
+from ._model import evaluate_chunked as evaluate_chunked
 from ._model import mean_stiffness as mean_stiffness
 from ._model import scale_to_mean as scale_to_mean
 from .energy import PotentialEnergy as PotentialEnergy

@@ -145,6 +145,8 @@ def cycle_breaks(model: StiffnessModel, pieces: int = 16, extra=()) -> np.ndarra
 
 def mean_stiffness(model: StiffnessModel, order: int = 12) -> Array:
     """Mean total stiffness over one mesh cycle (N/m), integrated piecewise between jumps."""
+    if isinstance(model, Scaled):  # (the base's compiled evaluation serves)
+        return model.factor * mean_stiffness(model.base, order)
     nodes, weights = segment_nodes(cycle_breaks(model), order)
     k = evaluate(model, jnp.asarray(nodes))
     xp = xnp.eager_namespace(k)  # (a NumPy scalar for a concrete model)
