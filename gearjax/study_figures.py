@@ -136,14 +136,14 @@ def torque_panels(ds, draw):
             ax.get_legend().remove()  # the first panel's legend serves
         torque = float(one.torque_n_m)
         tag = f"T = {torque:.4g} N m"
-        common = ax.get_title().replace(f", {tag}", "")
+        common = " ".join(ax.get_title().split()).replace(f", {tag}", "")
         ax.set_title(f"{tag} ({torque / unit_factor('lbf*in', 'torque'):.4g} lbf in)",
                      fontsize=9)
         if ax is not axes[-1, 0]:
             ax.set_xlabel("")
     if len(shown) < n:
         common += f" ({len(shown)} of {n} torques shown)"
-    fig.suptitle(common, fontsize=9)
+    fig.suptitle(common, fontsize=9)  # (wrapped where it is drawn: gearjax.titles)
     return fig
 
 

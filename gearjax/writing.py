@@ -92,8 +92,11 @@ def figure_bytes(fig, suffix: str, dpi: int = 110) -> bytes:
     closed (also when rendering fails)."""
     import matplotlib.pyplot as plt
 
+    from .titles import fit_titles
+
     buffer = io.BytesIO()
     try:
+        fit_titles(fig)
         fig.savefig(buffer, format=suffix.lower().lstrip(".") or "png", dpi=dpi)
     finally:
         plt.close(fig)

@@ -108,7 +108,7 @@ def _nonlinear_like(ds):
         dynamic_factor=1 + ptp / float(ptp.max()), dte_ptp_linear_m=ptp * 0.9,
         poincare_dte_m=ptp.expand_dims(cycle=np.arange(8), axis=-1),
         free_flight_fraction=ptp * 0, back_contact=(ptp * 0).astype(int),
-    ).assign_attrs(backlash_m=60e-6)
+    ).assign_attrs(backlash_m=60e-6, stiffness_model="ltca (scaled to a mean)")  # (long titles)
 
 
 def _lines(ax):
@@ -155,18 +155,41 @@ def test_a_sweep_over_torques_draws_each_torque_in_its_own_panel(inputs):
 def test_more_torques_than_panels_are_spread_and_counted(inputs):
     import matplotlib.pyplot as plt
 
+    from gearjax import plotting
     from gearjax.study_figures import MAX_TORQUE_PANELS, torque_panels
 
-    ds = inputs["ds"].isel(torque_n_m=[0, 1, 2, 0, 1, 2, 0, 1])
+    ds = _nonlinear_like(inputs["ds"]).isel(torque_n_m=[0, 1, 2, 0, 1, 2, 0, 1])
     ds = ds.assign_coords(torque_n_m=np.arange(1.0, 9.0) * 100)
-    fig = torque_panels(ds, lambda one, ax: plotting_ptp(one, ax))
+    fig = torque_panels(ds, lambda one, ax: plotting.free_flight_map(one, ax))
     shown = [float(ax.get_title().split()[2]) for ax in fig.axes]
     assert len(shown) == MAX_TORQUE_PANELS and shown[0] == 100 and shown[-1] == 800
     assert f"({MAX_TORQUE_PANELS} of 8 torques shown)" in fig.get_suptitle()
     plt.close(fig)
 
 
-def plotting_ptp(one, ax):
-    from gearjax import plotting
+def test_every_title_of_a_study_fits_its_figure(inputs):
+    """matplotlib clips a title wider than the figure: each figure's titles are wrapped where
+    needed when it is rendered (gearjax.titles), and lie inside the figure then; a title that
+    fits is left alone."""
+    import matplotlib.pyplot as plt
 
-    return plotting.ptp_vs_speed(one, ax)
+    from gearjax.titles import fit_titles
+
+    ds = _nonlinear_like(inputs["ds"])
+    phase = np.linspace(0, 1, 64, endpoint=False)
+    long = 0
+    for name, job in figure_jobs(ds, (phase, np.ones((64, 2)))):
+        fig = job()
+        texts = [ax.title for ax in fig.axes] + [fig._suptitle] * (fig._suptitle is not None)
+        before = [t.get_text() for t in texts]
+        fit_titles(fig)
+        fig.canvas.draw()
+        for t, old in zip(texts, before, strict=True):
+            box = t.get_window_extent()
+            assert box.x0 >= 0 and box.x1 <= fig.bbox.x1, (name, t.get_text())
+            assert " ".join(t.get_text().split()) == " ".join(old.split())  # (only wrapped)
+            long += "\n" in t.get_text()
+            if "\n" not in t.get_text():
+                assert t.get_text() == old
+        plt.close(fig)
+    assert long >= 5  # (the premise: these titles need more than one line)
