@@ -14,8 +14,8 @@ session 19).
 :func:`prefer_older_fusion_emitters` adds the flag to ``XLA_FLAGS`` when gearjax is imported,
 before JAX starts its backend (XLA reads the variable then), and only where it is safe:
 
-- only for the jaxlib versions in :data:`TESTED_JAXLIB` (XLA has removed the flag in later
-  versions, and XLA aborts the process on a flag it does not know);
+- only for the jaxlib versions in :data:`TESTED_JAXLIB` (later XLA versions are reported to
+  have removed the flag, and XLA aborts the process on a flag it does not know);
 - not where ``XLA_FLAGS`` names the flag already (the user chose);
 - not where JAX's backend is running already (too late: the variable would then misname
   the compiled programs in the compilation cache's keys);
