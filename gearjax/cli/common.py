@@ -42,6 +42,11 @@ def warn(message: str) -> None:
     print(f"gearjax: warning: {message}", file=sys.stderr)
 
 
+LOSS_ABOVE_INPUT = ("the dynamic loads are far outside the range where friction from the "
+                    "nominal kinematics at constant speed holds")
+"""Why an efficiency outside [0, 1] is no answer (``simulate``'s and ``sweep``'s warnings)."""
+
+
 def add_pair_options(p: argparse.ArgumentParser, required: bool = True) -> None:
     group = p.add_mutually_exclusive_group(required=required)
     group.add_argument("--preset", metavar="NAME", help="built-in gear pair, e.g. nasa-art"

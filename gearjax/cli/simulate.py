@@ -11,6 +11,7 @@ import sys
 import numpy as np
 
 from .common import (
+    LOSS_ABOVE_INPUT,
     add_friction_options,
     add_output_options,
     add_pair_options,
@@ -171,8 +172,7 @@ def run(args) -> None:
     if not 0.0 <= summary["efficiency"] <= 1.0:
         warn(f"the mesh power loss, {power:.4g} W, is more than the input power "
              f"{float(op.torque) * float(op.speed):.4g} W (efficiency "
-             f"{summary['efficiency']:.4g}): the dynamic loads are far outside the range where "
-             "friction from the nominal kinematics at constant speed holds")
+             f"{summary['efficiency']:.4g}): {LOSS_ABOVE_INPUT}")
     if args.out:
         write_csv(args.out, columns)
     if args.plot:

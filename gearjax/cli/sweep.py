@@ -14,6 +14,7 @@ import numpy as np
 
 from ..errors import GearInputError
 from .common import (
+    LOSS_ABOVE_INPUT,
     MAX_OUTPUT_BYTES,
     MAX_SWEEP_POINTS,
     add_friction_options,
@@ -102,8 +103,7 @@ def _warn_efficiency(name: str, ds) -> None:
     if bad.any():
         warn(f"{name}: at {int(bad.sum())} of {eff.size} points the mesh power loss is more "
              f"than the input power (efficiency outside [0, 1], from {eff[bad].min():.4g} to "
-             f"{eff[bad].max():.4g}): the dynamic loads there are far outside the range where "
-             "friction from the nominal kinematics at constant speed holds")
+             f"{eff[bad].max():.4g}): {LOSS_ABOVE_INPUT}")
 
 
 def run(args) -> None:
