@@ -130,11 +130,13 @@ class _RunupProblem(eqx.Module):
                      mean=p[2] * self.base_mean)
         xs = m.static_deflection(self.torque)
 
-        def one(speed, coef):
+        def at(speed, coef):
             return steady_state(m, Operating(speed, self.torque, p[0], p[1]), coef).xi * xs
 
-        xi = jax.vmap(one, in_axes=(0, 0 if self.coef_per_speed else None))(self.speeds,
-                                                                             self.coef)
+        if self.coef_per_speed:
+            xi = jax.vmap(at)(self.speeds, self.coef)
+        else:  # one batched solve (the speeds on the trailing axis inside)
+            xi = at(self.speeds, self.coef)
         return order_amplitudes(xi, self.orders)
 
     def residuals(self, p, phases, offsets):

@@ -27,13 +27,12 @@ import numpy as np
 import xarray as xr
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
-from .dynamics.efficiency import efficiency, loss_coefficients, mean_power_loss
+from .dynamics.efficiency import efficiency, loss_coefficients, steady_state_and_loss
 from .dynamics.hunting import hunting_period
 from .dynamics.model import DTEModel, Operating, check_load, check_operating
 from .dynamics.periodic import (
     cycle_coefficients,
     make_grid,
-    steady_state_and_edges,
     substeps_by_speed,
 )
 from .dynamics.post import order_amplitudes
@@ -46,12 +45,7 @@ from .stored import stored_jit
 
 @stored_jit(label="the linear sweep's steady states")
 def _batch(model: DTEModel, coef, loss, speed, torque, mu, zeta, orders: int):
-    def one(s, t, m, z):
-        op = Operating(s, t, m, z)
-        ss, edges = steady_state_and_edges(model, op, coef)
-        return ss, mean_power_loss(model, op, coef, loss, edges)
-
-    ss, power = jax.vmap(one)(speed, torque, mu, zeta)
+    ss, power = steady_state_and_loss(model, Operating(speed, torque, mu, zeta), coef, loss)
     xs = model.static_deflection(torque)
     dte = jnp.where(ss.stable[:, None], ss.xi * xs[:, None], jnp.nan)
     power = jnp.where(ss.stable, power, jnp.nan)

@@ -76,8 +76,7 @@ _IN_FLIGHT = 3  # chunks dispatched ahead of the one whose results are fetched
 @stored_jit(label="the linear states of the nonlinear sweep")
 def _linear_states(model: DTEModel, coef, speed, torque, mu, zeta):
     """Normalised linear steady states (x0, samples, multipliers, stable) of a batch."""
-    ss = jax.vmap(lambda s, t, m, z: steady_state(model, Operating(s, t, m, z), coef))(
-        speed, torque, mu, zeta)
+    ss = steady_state(model, Operating(speed, torque, mu, zeta), coef)  # (batched)
     return ss.xi, ss.dxi, ss.multipliers, ss.stable
 
 

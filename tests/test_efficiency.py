@@ -3,12 +3,21 @@ loads, and an independent SciPy integration of sum mu |N| v_s."""
 
 import math
 
+import jax
+import jax.numpy as jnp
 import numpy as np
+import pytest
 from helpers import two_dof_reference
 
 import gearjax
 from gearjax.dynamics import DTEModel, Operating, rpm
-from gearjax.dynamics.efficiency import mesh_power_loss
+from gearjax.dynamics.efficiency import (
+    loss_coefficients,
+    mesh_power_loss,
+    steady_state_and_loss,
+)
+from gearjax.dynamics.periodic import cycle_coefficients, make_grid, steady_state
+from gearjax.friction import make_law
 from gearjax.stiffness import PairCurve, PotentialEnergy
 from gearjax.stiffness.factory import build_stiffness
 
@@ -43,3 +52,39 @@ def test_dynamic_loss_against_independent_integration():
     _, ref = two_dof_reference(pair, curve, float(op.speed), torque, mu, zeta, cycles=70,
                                samples=64, with_loss=True)
     assert abs(loss / ref - 1) < 1e-4, (loss, ref)
+
+
+@pytest.mark.parametrize("variant", ["coulomb", "law", "profile_error"])
+def test_a_batched_solve_is_the_one_point_solve_at_every_point(variant):
+    """``steady_state`` and ``steady_state_and_loss`` called on arrays of operating values (the
+    sweep's path: the batch on the trailing axes inside) give, point by point, what the
+    one-point call gives under ``jax.vmap`` and alone; checked for the Coulomb law, a law that
+    depends on the operating point (per-point friction sums) and a profile error (the loss's
+    per-slot normal loads)."""
+    pf = gearjax.load_preset("nasa-art")
+    kwargs = {"law": {"friction": make_law("xu-kahraman")},
+              "profile_error": {"profile_error": lambda u: 2e-6 * jnp.sin(2 * jnp.pi * u)},
+              }.get(variant, {})
+    model = DTEModel(build_stiffness(pf, "ideal"), **kwargs)
+    speeds = rpm(np.array([2500.0, 4000.0, 6100.0, 9000.0, 12000.0]))
+    torques = np.array([150.0, 226.0, 300.0, 226.0, 400.0])
+    mus = np.array([0.0, 0.05, 0.1, 0.07, 0.12])
+    zetas = np.array([0.03, 0.05, 0.08, 0.02, 0.05])
+    grid = make_grid(model, speeds, 64, None, mus, zetas)
+    coef = cycle_coefficients(model, grid)
+    loss = loss_coefficients(model, coef)
+    op = Operating(speeds, torques, mus, zetas)
+    batched = jax.jit(lambda op: steady_state(model, op, coef))(op)
+    mapped = jax.jit(jax.vmap(lambda op: steady_state(model, op, coef)))(op)
+    for field in ("xi", "dxi", "multipliers", "stable", "det_phi", "det_expected"):
+        a, b = np.asarray(getattr(batched, field)), np.asarray(getattr(mapped, field))
+        assert a.shape == b.shape, field
+        np.testing.assert_allclose(a, b, rtol=1e-11, atol=1e-11 * np.abs(b).max(), err_msg=field)
+    ss, power = jax.jit(lambda op: steady_state_and_loss(model, op, coef, loss))(op)
+    np.testing.assert_allclose(np.asarray(ss.xi), np.asarray(mapped.xi), rtol=1e-11,
+                               atol=1e-11 * np.abs(np.asarray(mapped.xi)).max())
+    for k in range(speeds.size):
+        one = Operating(speeds[k], torques[k], mus[k], zetas[k])
+        alone = float(mesh_power_loss(model, one, 64, grid=grid)[0])
+        assert abs(float(power[k]) / alone - 1) < 1e-11 if mus[k] else float(power[k]) == 0.0
+    assert float(power[2]) > 0

@@ -27,6 +27,7 @@ from __future__ import annotations
 import math
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 from jaxtyping import Array
 
@@ -34,7 +35,14 @@ from .. import xnp
 from ..stored import stored_jit
 from .grid import PhaseGrid
 from .model import DTEModel, Operating, friction_signs
-from .periodic import CycleCoefficients
+from .periodic import (
+    CycleCoefficients,
+    batch_first,
+    grid_rows,
+    interval_maps,
+    per_point,
+    steady_points_last,
+)
 
 _GAUSS = (0.5 - math.sqrt(3) / 6, 0.5 + math.sqrt(3) / 6)
 
@@ -71,16 +79,22 @@ def friction_power(pair, mu, speed, loads, s):
     return mu * sliding_rate(pair, speed) * xnp.sum(xnp.abs(loads) * xnp.abs(s - pair.s_P), -1)
 
 
-def mean_power_loss(model: DTEModel, op: Operating, coef: CycleCoefficients,
-                    loss: LossCoefficients, edges) -> Array:
-    """Mean mesh friction power loss (W) over one cycle of a steady state given by its
-    normalised states at every substep edge, ``edges = (xi, dxi/dtau)``
-    (:func:`~gearjax.dynamics.periodic.steady_state_and_edges`); jittable, for one (scalar)
-    operating point."""
+def _loss_integral(model: DTEModel, op: Operating, h, xe, ve, terms: LossCoefficients):
+    """``sum 0.5 h (P(g_1) + P(g_2))`` over substeps of widths ``h`` (``(n, 1...)``, phase),
+    ``P`` the friction power (W) at each substep's two Gauss points ``g``, from the normalised
+    states ``xe, ve`` (``(xi, dxi/dtau)``, ``(n + 1, *b)``) at the substep edges, for one
+    operating point or a batch of shape ``b``; ``terms``: :class:`LossCoefficients` arrays
+    ``(2, n, slots)``."""
+    nb = xe.ndim - 1
+
+    def mid(x):  # (n, slots) -> (n, 1..., slots), against (n, *b, slots)
+        return x.reshape(x.shape[:1] + (1,) * nb + x.shape[1:])
+
+    def col(x):  # a point's scalar -> (*b, 1), against (n, *b, slots)
+        return jnp.expand_dims(jnp.asarray(x), -1)
+
     xs = model.static_deflection(op.torque)
     tc = model.pair.mesh_period(op.speed)
-    xe, ve = edges
-    h = coef.grid.h.reshape(-1)
     xa, xb, va, vb = xe[:-1], xe[1:], ve[:-1] * h, ve[1:] * h
     damping = 2 * op.zeta * jnp.sqrt(model.pair.effective_mass / model.mean_stiffness)
     omega_sum = sliding_rate(model.pair, op.speed)
@@ -91,21 +105,54 @@ def mean_power_loss(model: DTEModel, op: Operating, coef: CycleCoefficients,
         dx = ((6 * s**2 - 6 * s) * xa + (3 * s**2 - 4 * s + 1) * va
               + (-6 * s**2 + 6 * s) * xb + (3 * s**2 - 2 * s) * vb) / h
         delta, rate = x * xs, dx * xs / tc
-        k = loss.k[i]
-        arm = loss.arm[i]
+        k, arm = mid(terms.k[i]), mid(terms.arm[i])
         if not model.friction.is_constant:  # |mu_j sigma_j| of the law weights each pair
-            arm = arm * jnp.abs(model.friction.signed(model.pair, loss.s[i], k, op.speed,
-                                                      op.torque))
+            arm = arm * jnp.abs(per_point(lambda sp, tq, i=i: model.friction.signed(
+                model.pair, terms.s[i], terms.k[i], sp, tq), op, 1))
         if not model.has_errors:
             # e_j = 0 and k_j >= 0: sum_j |N_j| arm_j = |delta + c delta'| sum_j k_j arm_j
             moment = jnp.abs(delta + damping * rate) * jnp.sum(k * arm, -1)
         else:
-            normal = k * (delta[:, None] - loss.e[i]) + damping * k * (rate[:, None]
-                                                                       - loss.de[i] / tc)
+            normal = k * (delta[..., None] - mid(terms.e[i])) + col(damping) * k * (
+                rate[..., None] - mid(terms.de[i]) / col(tc))
             moment = jnp.sum(jnp.abs(normal) * arm, -1)
         power = op.mu * moment * omega_sum
-        total = total + 0.5 * jnp.sum(h * power)
+        total = total + 0.5 * jnp.sum(h * power, axis=0)
     return total
+
+
+def steady_state_and_loss(model: DTEModel, op: Operating, coef: CycleCoefficients,
+                          loss: LossCoefficients):
+    """The periodic steady state (:func:`~gearjax.dynamics.periodic.steady_state`) and its mean
+    mesh friction power loss (W) over one cycle, for one operating point or a batch; jittable.
+
+    A second scan over the output intervals carries the steady state from phase 0 through
+    every substep (its maps formed again from the grid, not held) and integrates the loss on
+    the way."""
+    ss = steady_points_last(model, op, coef)
+    m, q = coef.grid.h.shape
+    rows = jax.tree_util.tree_map(  # (2, M q, slots) -> (M, 2, q, slots)
+        lambda x: jnp.moveaxis(x.reshape((2, m, q) + x.shape[2:]), 1, 0), loss)
+
+    def interval(carry, row):
+        start, total = carry
+        grid_row, terms = row
+        h, steps, _ = interval_maps(model, op, grid_row)
+
+        def substep(state, e):
+            x, v = state
+            state = (e[0] * x + e[1] * v + e[2], e[3] * x + e[4] * v + e[5])
+            return state, state
+
+        end, (xs, vs) = jax.lax.scan(substep, start, steps)
+        xe = jnp.concatenate([start[0][None], xs])
+        ve = jnp.concatenate([start[1][None], vs])
+        return (end, total + _loss_integral(model, op, h, xe, ve, terms)), None
+
+    start = (ss.xi[0], ss.dxi[0])
+    (_, total), _ = jax.lax.scan(interval, (start, jnp.zeros_like(ss.xi[0])),
+                                 (grid_rows(coef), rows))
+    return batch_first(ss), total
 
 
 def efficiency(model: DTEModel, op: Operating, loss_w) -> Array:
@@ -128,9 +175,7 @@ _loss_jit = stored_jit(loss_coefficients, label="the friction loss coefficients"
 
 @stored_jit(label="the mesh power loss")
 def _solve_loss(model, op, coef, loss):
-    from .periodic import steady_state_and_edges
-
-    return mean_power_loss(model, op, coef, loss, steady_state_and_edges(model, op, coef)[1])
+    return steady_state_and_loss(model, op, coef, loss)[1]
 
 
 def mesh_power_loss(model: DTEModel, op: Operating, samples_per_cycle: int = 256,

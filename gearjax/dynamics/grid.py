@@ -53,14 +53,41 @@ class PhaseGrid(eqx.Module):
         return np.arange(self.samples_per_cycle) / self.samples_per_cycle
 
 
+def _jumps_inside(jumps, samples_per_cycle: int) -> dict[int, list[float]]:
+    """The jumps inside each output interval ``(k / M, (k + 1) / M)`` (further than
+    :data:`_SNAP` from its ends), by interval ``k``; intervals without one are left out."""
+    m = samples_per_cycle
+    inside: dict[int, list[float]] = {}
+    for j in sorted(float(j) % 1.0 for j in jumps):
+        for k in {min(int(j * m), m - 1), max(int(j * m) - 1, 0)}:  # (rounding at an edge)
+            if k / m + _SNAP < j < (k + 1) / m - _SNAP:
+                inside.setdefault(k, []).append(j)
+    return inside
+
+
 def min_substeps(jumps, samples_per_cycle: int) -> int:
     """Fewest substeps per output interval that leave one substep between any two jumps."""
-    m = samples_per_cycle
-    most = 0
-    for k in range(m):
-        a, b = k / m, (k + 1) / m
-        most = max(most, sum(a + _SNAP < j < b - _SNAP for j in jumps))
-    return most + 1
+    return max((len(v) for v in _jumps_inside(jumps, samples_per_cycle).values()),
+               default=0) + 1
+
+
+def _split(edges, q: int, ragged: bool) -> tuple[list, list]:
+    """Substep starts and widths of an interval cut at ``edges`` (its ends and jumps)."""
+    a, b = edges[0], edges[-1]
+    lengths = np.diff(edges)
+    if ragged:
+        counts = np.maximum(1, np.ceil(q * lengths / (b - a) - 1e-9).astype(int))
+    else:
+        counts = np.maximum(1, np.floor(q * lengths / (b - a)).astype(int))
+        while counts.sum() < q:
+            counts[np.argmax(lengths / counts)] += 1
+        while counts.sum() > q:
+            counts[np.argmax(np.where(counts > 1, counts, 0))] -= 1
+    row_s, row_h = [], []
+    for lo, length, n in zip(edges[:-1], lengths, counts, strict=True):
+        row_s += list(lo + length * np.arange(n) / n)
+        row_h += [length / n] * n
+    return row_s, row_h
 
 
 def build_grid(jumps, samples_per_cycle: int, substeps: int, *,
@@ -79,31 +106,21 @@ def build_grid(jumps, samples_per_cycle: int, substeps: int, *,
     if q < 1:
         raise ValueError(f"substeps={q} must be at least 1")
     jumps = sorted(float(j) % 1.0 for j in jumps)
-    rows = []
-    for k in range(m):
-        a, b = k / m, (k + 1) / m
-        edges = [a] + [j for j in jumps if a + _SNAP < j < b - _SNAP] + [b]
-        lengths = np.diff(edges)
-        if ragged:
-            counts = np.maximum(1, np.ceil(q * lengths / (b - a) - 1e-9).astype(int))
-        else:
-            counts = np.maximum(1, np.floor(q * lengths / (b - a)).astype(int))
-            while counts.sum() < q:
-                counts[np.argmax(lengths / counts)] += 1
-            while counts.sum() > q:
-                counts[np.argmax(np.where(counts > 1, counts, 0))] -= 1
-        row_s, row_h = [], []
-        for lo, length, n in zip(edges[:-1], lengths, counts, strict=True):
-            row_s += list(lo + length * np.arange(n) / n)
-            row_h += [length / n] * n
-        rows.append((row_s, row_h))
-    count = np.array([len(r[0]) for r in rows])
-    width = int(count.max())
-    starts = np.empty((m, width))
+    inside = _jumps_inside(jumps, m)
+    cut = {k: _split([k / m, *js, (k + 1) / m], q, ragged) for k, js in inside.items()}
+    width = max([q, *(len(r[0]) for r in cut.values())])
+    # the intervals without a jump: q equal substeps (as _split cuts them)
+    a, b = np.arange(m) / m, (np.arange(m) + 1) / m
+    length = (b - a)[:, None]
+    starts = np.repeat(b[:, None], width, axis=1)
     widths = np.zeros((m, width))
-    for k, (row_s, row_h) in enumerate(rows):
+    starts[:, :q] = a[:, None] + length * np.arange(q) / q
+    widths[:, :q] = length / q
+    count = np.full(m, q)
+    for k, (row_s, row_h) in cut.items():
         starts[k] = row_s + [(k + 1) / m] * (width - len(row_s))
-        widths[k, :len(row_h)] = row_h
+        widths[k] = row_h + [0.0] * (width - len(row_h))
+        count[k] = len(row_s)
     offset = 0.5 - math.sqrt(3) / 6
     gauss = np.stack([starts + offset * widths, starts + (1 - offset) * widths])
     pieces = smooth_pieces(jumps, PIECES, _SNAP)

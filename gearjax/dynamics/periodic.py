@@ -160,21 +160,35 @@ def _matmul_aff(a, b):
 
 
 def _expm_taylor(omega, loop: bool = False):
-    """``exp`` of an augmented Magnus matrix (last row zero) by Horner's Taylor polynomial
-    (``loop``: its steps in a ``fori_loop``)."""
-    one, zero = jnp.ones_like(omega[0]), jnp.zeros_like(omega[0])
-    eye = (one, zero, zero, zero, one, zero)
+    """``exp`` of an augmented Magnus matrix ``[[A, w], [0, 0]]`` (``A`` 2x2) by its Taylor
+    polynomial of degree :data:`_TAYLOR_DEGREE` (``loop``: its terms summed in a
+    ``fori_loop``, not unrolled).
 
-    def horner(k, y):  # y -> I + omega y / k
-        return tuple(e + p / k for e, p in zip(eye, _matmul_aff(omega, y), strict=True))
+    By Cayley-Hamilton, ``A^2 = t A - d I`` (``t``, ``d`` the trace and determinant), so
+    ``A^k = p_k A + q_k I`` with ``p_(k+1) = t p_k + q_k``, ``q_(k+1) = -d p_k``: the polynomial
+    is ``c0 I + c1 A`` and the forcing column ``(d0 I + d1 A) w`` with four scalar sums, about
+    a third of the arithmetic of Horner's rule on the 3x3 matrix (the same polynomial)."""
+    a11, a12, a13, a21, a22, a23 = omega
+    t, d = a11 + a22, a11 * a22 - a12 * a21
+    one, zero = jnp.ones_like(t), jnp.zeros_like(t)
 
-    if loop:
-        return jax.lax.fori_loop(0, _TAYLOR_DEGREE, lambda i, y: horner(
-            (_TAYLOR_DEGREE - i).astype(one.dtype), y), eye)
-    y = eye
-    for k in range(_TAYLOR_DEGREE, 0, -1):
-        y = horner(k, y)
-    return y
+    def step(k, last, state):  # add A^k / k! to exp, A^k / (k + 1)! to phi_1; then A^(k+1)
+        p, q, c0, c1, d0, d1, inv = state  # A^k = p A + q I, inv = 1 / k!
+        inv_next = inv / (k + 1)
+        w = jnp.where(last, 0.0, inv_next)  # phi_1's terms end at A^(degree - 1)
+        return (t * p + q, -d * p, c0 + q * inv, c1 + p * inv, d0 + q * w, d1 + p * w,
+                inv_next)
+
+    if loop:  # A^1; exp's and phi_1's I; 1 / 1!
+        state = jax.lax.fori_loop(1, _TAYLOR_DEGREE + 1, lambda k, s: step(
+            k.astype(one.dtype), k == _TAYLOR_DEGREE, s), (one, zero, one, zero, one, zero, one))
+    else:  # (the factorials as constants)
+        state = (one, zero, one, zero, one, zero, 1.0)
+        for k in range(1, _TAYLOR_DEGREE + 1):
+            state = step(float(k), k == _TAYLOR_DEGREE, state)
+    _, _, c0, c1, d0, d1, _ = state
+    return (c0 + c1 * a11, c1 * a12, d0 * a13 + d1 * (a11 * a13 + a12 * a23),
+            c1 * a21, c0 + c1 * a22, d0 * a23 + d1 * (a21 * a13 + a22 * a23))
 
 
 def _magnus_step(h, c1, c2):
@@ -197,29 +211,25 @@ def substep_maps(h, c1, c2, loop: bool = False):
     Args:
         h: substep widths (M, q); c1, c2: :func:`equation_coefficients` at the two Gauss
             points of every substep.
-        loop: the Taylor polynomial's Horner steps in a loop, not unrolled (the same
-            arithmetic in a program a quarter the size: for a step taken inside a rarely
-            taken branch, where compiling it costs more than running it).
+        loop: the Taylor polynomial's terms summed in a loop, not unrolled (the same
+            arithmetic in a smaller program: for a step taken inside a rarely taken branch,
+            where compiling it costs more than running it).
     """
     return _expm_taylor(_magnus_step(h, c1, c2), loop)
 
 
-def cycle_map(steps, every_substep: bool = False):
-    """Affine maps from phase 0 to each output phase ``(k+1)/M`` (six arrays of shape (M,)),
-    from the :func:`substep_maps` ``steps``; with ``every_substep`` the maps to the end of
-    every substep instead (six (M, q) arrays, the output phases in the last column)."""
+def cycle_map(steps):
+    """Affine maps from phase 0 to each output phase ``(k+1)/M`` (six arrays of shape (M,))
+    from the :func:`substep_maps` ``steps`` (six (M, q) arrays). Steps with trailing axes (a
+    batch of points, ``(M, q, *b)``) give maps with the same trailing axes."""
 
     def interval(carry, step_row):
-        def substep(p, e):
-            p = _matmul_aff(e, p)
-            return p, (p if every_substep else None)
+        carry, _ = jax.lax.scan(lambda p, e: (_matmul_aff(e, p), None), carry, step_row)
+        return carry, carry
 
-        carry, parts = jax.lax.scan(substep, carry, step_row)
-        return carry, (parts if every_substep else carry)
-
-    one, zero = jnp.ones(()), jnp.zeros(())
-    eye = (one, zero, zero, zero, one, zero)
-    _, maps = jax.lax.scan(interval, eye, steps)  # outer scan over the M output intervals
+    one = jnp.ones_like(steps[0][0, 0])
+    zero = jnp.zeros_like(one)
+    _, maps = jax.lax.scan(interval, (one, zero, zero, zero, one, zero), steps)
     return maps
 
 
@@ -244,7 +254,7 @@ def _steady_from_maps(maps, damping_integral):
     xi = jnp.concatenate([x0[None], xi[:-1]])
     dxi = jnp.concatenate([v0[None], dxi[:-1]])
     lam = multipliers_2x2(f11, f12, f21, f22)
-    stable = jnp.max(jnp.abs(lam)) <= 1 + _STABLE_TOL  # False for NaN: see solver_failed
+    stable = jnp.max(jnp.abs(lam), axis=0) <= 1 + _STABLE_TOL  # False for NaN: see solver_failed
     return SteadyState(xi=xi, dxi=dxi, multipliers=lam, stable=stable, det_phi=det_phi,
                        det_expected=jnp.exp(-damping_integral))
 
@@ -334,43 +344,117 @@ def make_grid(model: DTEModel, speeds, samples_per_cycle: int = 256,
     return build_grid(model.jump_phases(), samples_per_cycle, substeps)
 
 
-def gauss_coefficients(model: DTEModel, op: Operating, coef: CycleCoefficients):
-    """``(alpha, gamma, phi)`` at the two Gauss points of every substep, for one operating
-    point: what the substep maps are built from."""
+def _operating_batch(op: Operating) -> tuple[int, ...]:
+    return jnp.broadcast_shapes(*(jnp.shape(x) for x in (op.speed, op.torque, op.mu, op.zeta)))
+
+
+def per_point(fn, op: Operating, axis: int):
+    """``fn(speed, torque)`` (for one point's scalars) at every point of ``op``'s batch, the
+    batch on ``axis`` of each result (all of its axes, shape ``b``, in its place); for one
+    operating point ``fn`` itself. For the friction laws, written for one point."""
+    batch = _operating_batch(op)
+    if not batch:
+        return fn(op.speed, op.torque)
+    speed, torque = (jnp.broadcast_to(x, batch).reshape(-1) for x in (op.speed, op.torque))
+
+    def unflatten(x):
+        i = axis % x.ndim
+        return x.reshape(x.shape[:i] + batch + x.shape[i + 1:])
+
+    return jax.tree_util.tree_map(unflatten, jax.vmap(fn, out_axes=axis)(speed, torque))
+
+
+def _equation_at(model: DTEModel, op: Operating, fixed, varying, slots):
+    """``(alpha, gamma, phi)`` at the two Gauss points from grid arrays ``(2, ...)``: ``fixed``
+    ``(b0, p0, q0)``, and ``varying`` ``(b1, p1, q1)`` or, with a friction law that depends on
+    the operating point, that law's per-slot ``slots``. A batch of operating points (shape
+    ``b``) is put on trailing axes: each result is ``(...,  *b)``."""
+    batch = _operating_batch(op)
+
+    def last(x):
+        return jnp.reshape(x, jnp.shape(x) + (1,) * len(batch))
+
+    if slots is None:
+        b1, p1, q1 = (last(x) for x in varying)
+    else:
+        b1, p1, q1 = per_point(lambda sp, tq: friction_sums(model, slots, sp, tq), op, -1)
+    b0, p0, q0 = (last(x) for x in fixed)
+    sums = (b0, b1, p0, p1, q0, q1)
     r = model.frequency_ratio(op.speed)
     inv_xs = 1.0 / model.static_deflection(op.torque)
-    b1, p1, q1 = coef.b1, coef.p1, coef.q1
-    if coef.slots is not None:
-        b1, p1, q1 = friction_sums(model, coef.slots, op.speed, op.torque)
-    sums = (coef.b0, b1, coef.p0, p1, coef.q0, q1)
     return tuple(equation_coefficients(tuple(x[i] for x in sums), r, op.mu, op.zeta, inv_xs,
                                        model.friction_on_elastic_only) for i in (0, 1))
 
 
-def _steady(model: DTEModel, op: Operating, coef: CycleCoefficients, every_substep: bool):
-    """The steady state and the :func:`cycle_map` it was solved from."""
-    c1, c2 = gauss_coefficients(model, op, coef)
-    maps = cycle_map(substep_maps(coef.grid.h, c1, c2), every_substep)
-    damping_integral = -jnp.sum(0.5 * coef.grid.h * (c1[1] + c2[1]))  # int 2 zeta r a dtau
-    ends = tuple(m[:, -1] for m in maps) if every_substep else maps
-    return _steady_from_maps(ends, damping_integral), maps
+def gauss_coefficients(model: DTEModel, op: Operating, coef: CycleCoefficients):
+    """``(alpha, gamma, phi)`` at the two Gauss points of every substep, each ``(M, q)``, for
+    one operating point: what the substep maps are built from."""
+    return _equation_at(model, op, (coef.b0, coef.p0, coef.q0), (coef.b1, coef.p1, coef.q1),
+                        coef.slots)
+
+
+def grid_rows(coef: CycleCoefficients) -> tuple:
+    """``coef``'s grid arrays by output interval (leading axis ``M``): the ``xs`` of a scan
+    over the intervals, each row what :func:`interval_maps` takes."""
+    def rows(x):  # (2, M, q, ...) -> (M, 2, q, ...)
+        return jnp.moveaxis(x, 1, 0)
+
+    return (coef.grid.h, tuple(rows(x) for x in (coef.b0, coef.p0, coef.q0)),
+            tuple(rows(x) for x in (coef.b1, coef.p1, coef.q1)),
+            None if coef.slots is None else {k: rows(v) for k, v in coef.slots.items()})
+
+
+def interval_maps(model: DTEModel, op: Operating, row):
+    """``(h, maps, damping)`` of one output interval from its :func:`grid_rows` row: the
+    substep widths ``(q, 1...)``, the :func:`substep_maps` (six ``(q, *b)`` arrays for a batch of
+    operating points of shape ``b``) and the interval's ``sum 0.5 h (gamma_1 + gamma_2)``."""
+    h, fixed, varying, slots = row
+    c1, c2 = _equation_at(model, op, fixed, varying, slots)  # each (q, *b)
+    h = jnp.reshape(h, h.shape + (1,) * len(_operating_batch(op)))
+    return h, substep_maps(h, c1, c2), jnp.sum(0.5 * h * (c1[1] + c2[1]), axis=0)
+
+
+def steady_points_last(model: DTEModel, op: Operating, coef: CycleCoefficients
+                       ) -> SteadyState:
+    """The steady state of one operating point or of a batch (operating values of shape
+    ``b``, on the trailing axes of every array of the result).
+
+    One scan over the output intervals forms each interval's substep maps from its row of the
+    grid and composes them: no array of every substep's maps is held (for a batch of 2000
+    points at 512 substeps per cycle that array is 50 MB, written and read back), and the
+    batch is the trailing axis of every intermediate, which XLA's CPU loops read
+    contiguously."""
+    batch = _operating_batch(op)
+
+    def interval(carry, row):
+        p, damping = carry
+        _, steps, d = interval_maps(model, op, row)
+        p, _ = jax.lax.scan(lambda p, e: (_matmul_aff(e, p), None), p, steps)
+        return (p, damping + d), p
+
+    one, zero = jnp.ones(batch), jnp.zeros(batch)
+    (_, damping), maps = jax.lax.scan(interval, ((one, zero, zero, zero, one, zero), zero),
+                                      grid_rows(coef))
+    # -damping = int 2 zeta r a dtau (gamma = -2 zeta r a)
+    return _steady_from_maps(maps, -damping)
+
+
+def batch_first(ss: SteadyState) -> SteadyState:
+    """A steady state computed with the batch on the trailing axes, laid out as ``jax.vmap``
+    of the one-point solve lays it out (batch first)."""
+    return jax.tree_util.tree_map(lambda x: jnp.moveaxis(x, 0, -1) if x.ndim > ss.stable.ndim
+                                  else x, ss)
 
 
 def steady_state(model: DTEModel, op: Operating, coef: CycleCoefficients) -> SteadyState:
-    """Normalised periodic steady state for one (scalar) operating point; jittable."""
-    return _steady(model, op, coef, every_substep=False)[0]
+    """Normalised periodic steady state; jittable.
 
-
-def steady_state_and_edges(model: DTEModel, op: Operating, coef: CycleCoefficients):
-    """:func:`steady_state` and the normalised state ``(xi, dxi/dtau)`` at every substep
-    edge (two ``(M q + 1,)`` arrays from phase 0 to 1), from the same substep maps (what the
-    mesh power loss integrates)."""
-    ss, maps = _steady(model, op, coef, every_substep=True)
-    x0, v0 = ss.xi[0], ss.dxi[0]
-    m11, m12, m13, m21, m22, m23 = (m.reshape(-1) for m in maps)
-    xs = jnp.concatenate([x0[None], m11 * x0 + m12 * v0 + m13])
-    vs = jnp.concatenate([v0[None], m21 * x0 + m22 * v0 + m23])
-    return ss, (xs, vs)
+    For one (scalar) operating point, or for a batch: operating values that are arrays of
+    one shape ``b`` (broadcast), the result then batched on leading axes as ``jax.vmap`` of the
+    scalar call gives it, but computed with the points on the trailing axis of every
+    intermediate (:func:`steady_points_last`), several times faster on a CPU
+    (``experiments/benchmarks/RESULTS.md``)."""
+    return batch_first(steady_points_last(model, op, coef))
 
 
 class PeriodicResponse(eqx.Module):
