@@ -28,9 +28,10 @@ def figure_jobs(ds, stiffness, study=None) -> list[Job]:
 
     A sweep over several torques draws every torque: the curves against speed one line per
     torque, the nonlinear response curves, bifurcation and free-flight maps, the stiffness
-    (when it depends on the load) and the DTE histories one panel per torque (at most
-    :data:`MAX_TORQUE_PANELS`); the order, frequency and difference maps show the first torque
-    (their titles say which).
+    (when it depends on the load), the order, frequency and difference maps and the DTE
+    histories one panel per torque (at most :data:`MAX_TORQUE_PANELS`); the waterfall (3D
+    axes) and a six-DOF sweep's bearing figures show the first torque (their titles say
+    which).
 
     Args:
         ds: the sweep dataset (:func:`gearjax.sweep.sweep`, or the nonlinear or six-DOF one).
@@ -72,8 +73,8 @@ def sweep_jobs(ds, stiffness, torque_study: bool = False) -> list[Job]:
         jobs.append(("bearing_stiffness.png", lambda: plotting.bearing_stiffness_curves(one)))
         ds = ds.isel(bearing_stiffness_n_per_m=0)
 
-    # every torque on the line plots and panels; the maps show the first torque (their
-    # titles say which)
+    # every torque on the line plots, the panels and the maps; the waterfall (3D axes) shows
+    # the first torque (its title says which)
     full = ds
     median_rpm = float(np.median(ds.speed_rpm))
     add("ptp_vs_speed.png", lambda: plotting.ptp_vs_speed(full))
@@ -86,21 +87,25 @@ def sweep_jobs(ds, stiffness, torque_study: bool = False) -> list[Job]:
                 full.sel(speed_rpm=median_rpm, method="nearest").expand_dims("speed_rpm"),
                 "torque_n_m"))
     first = ds.isel(torque_n_m=0) if "torque_n_m" in ds.dims else ds
-    amp = np.asarray(first["order_amplitude_m"])
+    amp = np.asarray(ds["order_amplitude_m"])  # (one colour scale for every torque's panel)
     finite = amp[np.isfinite(amp) & (amp > 0)]
     vmax = float(np.log10(finite.max())) if finite.size else None
     vmin = vmax - 4 if vmax is not None else None
     mus = [float(m) for m in np.atleast_1d(ds.mu.values)]
+
+    def panels(name, draw):  # draw(one, ax) -> Axes; one panel per torque
+        jobs.append((name, lambda: torque_panels(full, draw)))
+
     for mu in mus:
-        add(f"order_rpm_mu{mu:g}.png",
-            lambda mu=mu: plotting.order_map(first, mu, vmin=vmin, vmax=vmax))
-        add(f"frequency_rpm_mu{mu:g}.png",
-            lambda mu=mu: plotting.frequency_map(first, mu, vmin=vmin, vmax=vmax))
+        panels(f"order_rpm_mu{mu:g}.png", lambda one, ax, mu=mu: plotting.order_map(
+            one, mu, ax=ax, vmin=vmin, vmax=vmax))
+        panels(f"frequency_rpm_mu{mu:g}.png", lambda one, ax, mu=mu: plotting.frequency_map(
+            one, mu, ax=ax, vmin=vmin, vmax=vmax))
         add(f"waterfall_mu{mu:g}.png", lambda mu=mu: plotting.waterfall(first, mu))
     if 0.0 in mus and len(mus) > 1:
         for kind in ("order", "frequency"):
-            add(f"difference_{kind}.png",
-                lambda kind=kind: plotting.difference_map(first, max(mus), 0.0, kind))
+            panels(f"difference_{kind}.png", lambda one, ax, kind=kind: plotting.difference_map(
+                one, max(mus), 0.0, kind, ax=ax))
     if "pinion_bearing_oloa_n" in ds:
         jobs += _bearing_jobs(first)
     jobs.append(("stiffness.png", lambda: _stiffness(ds, *stiffness)))

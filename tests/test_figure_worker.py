@@ -152,6 +152,40 @@ def test_a_sweep_over_torques_draws_each_torque_in_its_own_panel(inputs):
     plt.close("all")
 
 
+def test_the_maps_of_a_sweep_over_torques_show_each_torque(inputs):
+    """The order, frequency and difference maps of a three-torque sweep: one panel per
+    torque (each with its colour bar), titled by it, each holding that torque's amplitudes on
+    one colour scale for all."""
+    import matplotlib.pyplot as plt
+    from matplotlib.collections import PathCollection, QuadMesh
+
+    ds = inputs["ds"]
+    torques = np.asarray(ds.torque_n_m)
+    jobs = dict(figure_jobs(ds, inputs["stiffness"]))
+    amp = ds["order_amplitude_m"]
+    for name, kind in (("order_rpm_mu0.1.png", QuadMesh), ("frequency_rpm_mu0.1.png",
+                                                           PathCollection),
+                       ("difference_order.png", QuadMesh)):
+        fig = jobs[name]()
+        panels = [ax for ax in fig.axes if ax.get_label() != "<colorbar>"]
+        assert len(panels) == 3 and len(fig.axes) == 6, name
+        scales = set()
+        for ax, t in zip(panels, torques, strict=True):
+            assert ax.get_title().startswith(f"T = {t:.4g} N m ("), name
+            art = next(c for c in ax.collections if isinstance(c, kind))
+            one = amp.sel(torque_n_m=t)
+            want = (np.log10(one.sel(mu=0.1) / one.sel(mu=0.0)) if name.startswith("diff")
+                    else np.log10(one.sel(mu=0.1)))
+            got = np.asarray(art.get_array(), float).reshape(np.shape(want.T) if kind is
+                                                             QuadMesh else np.shape(want))
+            np.testing.assert_allclose(got, np.asarray(want.T if kind is QuadMesh else want),
+                                       rtol=1e-12, err_msg=name)
+            scales.add(art.get_clim())
+        assert len(scales) == 1 or name.startswith("diff"), name
+        assert "T = " not in fig.get_suptitle(), name
+        plt.close(fig)
+
+
 def test_more_torques_than_panels_are_spread_and_counted(inputs):
     import matplotlib.pyplot as plt
 
