@@ -223,6 +223,28 @@ def region_coefficients(data: Array, h: Array, hb: Array, p: Params, elastic_onl
     return -r2 * el, -2 * p.zeta * p.r * damp, forcing
 
 
+def drive_sums(data: Array, n: int) -> Array:
+    """The slot sums that :func:`drive_coefficients` needs, from :meth:`NonlinearModel.slot_data`
+    (``..., 6 n``): ``sum kap, sum sbk`` and the same weighted by ``e`` and by ``de``, stacked on
+    the last axis (``..., 6``). They do not depend on the operating point (unless a friction
+    law is in ``sbk``, evaluated at one point)."""
+    kap, sbk, e, de, _, _ = split_terms(data, n)
+    return jnp.stack([jnp.sum(x, -1) for x in (kap, sbk, kap * e, sbk * e, kap * de,
+                                                sbk * de)], -1)
+
+
+def drive_coefficients(sums: Array, p: Params, elastic_only: bool):
+    """:func:`region_coefficients` of the region with every slot in drive contact (``h = 1``,
+    ``hb = 0``; a slot without stiffness adds nothing) from its :func:`drive_sums`."""
+    k, sb, ke, sbe, kde, sbde = (sums[..., i] for i in range(6))
+    el = k - p.mu * sb
+    damp = k if elastic_only else el
+    qd = kde if elastic_only else kde - p.mu * sbde
+    r2 = p.r**2
+    forcing = r2 * (1 + p.inv_xs * (ke - p.mu * sbe)) + 2 * p.zeta * p.r * p.inv_xs * qd
+    return -r2 * el, -2 * p.zeta * p.r * damp, forcing
+
+
 def switches(data: Array, xi, dxi, p: Params, active: Array | None = None):
     """Switching functions ``g`` (``..., n + 1``) and their rates: ``xi - e_j / x_s`` per slot
     (drive contact where positive), then ``-(xi + b / x_s)`` (back contact where positive).

@@ -44,7 +44,15 @@ from jaxtyping import Array
 
 from .. import chebyshev
 from ..stored import stored_jit
-from .contact import NonlinearModel, Params, region_coefficients, sides, switches
+from .contact import (
+    NonlinearModel,
+    Params,
+    drive_coefficients,
+    drive_sums,
+    region_coefficients,
+    sides,
+    switches,
+)
 from .grid import PhaseGrid, build_grid, min_substeps
 from .linear_cycle import substeps_for_rate
 from .periodic import RH_MAX, _matmul_aff, check_substeps, substep_maps
@@ -59,6 +67,12 @@ class SwitchingCoefficients(eqx.Module):
     ``gauss`` (M, q, 2, T) at the two Gauss points of each substep, ``start``/``end`` (M, q, T)
     at its edges, ``cheb`` (P, degree + 1, T) Chebyshev coefficients on each smooth piece,
     ``piece`` (M, q) the piece of each substep and ``lo``/``hi`` (P,) the pieces' edges.
+
+    What does not depend on the operating point is formed here once, not in every
+    :func:`prepare`: ``drive`` (M, q, 2, 6), the slot sums of drive contact
+    (:func:`~gearjax.dynamics.contact.drive_sums`) at the Gauss points; ``active`` (M, n),
+    the slots with stiffness in each output interval, and ``smooth`` (M,), whether the interval
+    has no jump inside (:func:`_blocks`).
     """
 
     grid: PhaseGrid
@@ -69,6 +83,9 @@ class SwitchingCoefficients(eqx.Module):
     piece: Array
     lo: Array
     hi: Array
+    drive: Array
+    active: Array
+    smooth: Array
     at_point: bool = eqx.field(static=True, default=False)
     """True once a friction law has been evaluated at one operating point
     (:func:`at_operating_point`)."""
@@ -122,8 +139,16 @@ def switching_coefficients(model: NonlinearModel, grid: PhaseGrid, degree: int =
         return _clenshaw(cheb[idx], (2 * tau - (lo + hi)[idx]) / (hi - lo)[idx])
 
     g = jnp.stack([at(gauss[..., 0], piece), at(gauss[..., 1], piece)], axis=2)
-    return SwitchingCoefficients(grid=grid, gauss=g, start=at(start, piece), end=at(end, piece),
+    start, end = at(start, piece), at(end, piece)
+    n = model.n_slots
+    active = (g[..., 0, :n] > 0) | (g[..., 1, :n] > 0)  # (M, q, n)
+    same = jnp.all(active == active[:, :1], axis=(1, 2))
+    scale = jnp.max(jnp.abs(start), axis=(0, 1)) + jnp.finfo(start.dtype).tiny
+    jump = jnp.abs(end[:, :-1] - start[:, 1:]) / scale  # (M, q - 1, T)
+    smooth = same & (jnp.max(jump, axis=(1, 2), initial=0.0) <= 1e-9)
+    return SwitchingCoefficients(grid=grid, gauss=g, start=start, end=end,
                                  cheb=cheb, piece=piece, lo=lo, hi=hi,
+                                 drive=drive_sums(g, n), active=active[:, 0], smooth=smooth,
                                  at_point=model.has_law and speed is not None
                                  and torque is not None)
 
@@ -195,25 +220,23 @@ def prepare(model: NonlinearModel, coef, p: Params, whole: bool = True) -> Pass:
     if isinstance(coef, Pass):
         return coef
     coef = at_operating_point(model, coef, p)
-    n = model.n_slots
     elastic = model.linear.friction_on_elastic_only
     grid = coef.grid
     m, q = grid.samples_per_cycle, grid.substeps
     widths = jnp.asarray(grid.h).reshape(-1)
-    gauss = coef.gauss.reshape((m * q,) + coef.gauss.shape[2:])
+    drive = coef.drive.reshape((m * q,) + coef.drive.shape[2:])
 
-    def uniform(h, hb):  # the maps of every substep in one region, all at once
-        c1 = region_coefficients(gauss[:, 0], h, hb, p, elastic)
-        c2 = region_coefficients(gauss[:, 1], h, hb, p, elastic)
+    def uniform():  # the maps of every substep in drive contact, all at once
+        c1, c2 = (drive_coefficients(drive[:, i], p, elastic) for i in (0, 1))
         return jnp.stack(substep_maps(widths, c1, c2), -1)  # (m q, 6)
 
     # free flight: xi'' = r^2 (the load alone), a parabola
     r2 = p.r**2 * jnp.ones_like(widths)
     free = jnp.stack([jnp.ones_like(widths), widths, 0.5 * r2 * widths**2,
                       jnp.zeros_like(widths), jnp.ones_like(widths), r2 * widths], -1)
-    maps = jnp.stack([uniform(jnp.ones(n, widths.dtype), 0.0), free], 1)
+    maps = jnp.stack([uniform(), free], 1)
     maps = maps.reshape(m, q, 2, 6)
-    composed, start, end, active, smooth, width = _blocks(coef, maps, widths.reshape(m, q), n)
+    composed, start, end, active, smooth, width = _blocks(coef, maps, widths.reshape(m, q))
     return Pass(coef=coef, p=p, maps=maps, composed=composed,
                 prefix=_prefix(composed, _group_size(m)), start=start, end=end,
                 active=active, smooth=smooth, width=width, whole=whole)
@@ -448,7 +471,7 @@ def _compose(first, then):
                                  tuple(jnp.moveaxis(first, -1, 0))), -1)
 
 
-def _blocks(coef: SwitchingCoefficients, maps, widths, n: int):
+def _blocks(coef: SwitchingCoefficients, maps, widths):
     """What the pass over the cycle needs per output interval to take it in one step.
 
     In an interval with no jump inside (the terms continuous across its substep edges, the
@@ -463,15 +486,11 @@ def _blocks(coef: SwitchingCoefficients, maps, widths, n: int):
     per cycle, so a pass costs about ``M`` steps instead of ``M q``.
 
     Returns the composed maps ``(M, 2, 6)``, the terms at the start and end of each interval,
-    its active slots ``(M, n)``, whether it is smooth ``(M,)`` and its width ``(M,)``.
+    its active slots ``(M, n)``, whether it is smooth ``(M,)`` and its width ``(M,)``; all but
+    the maps were formed with the coefficients (:func:`switching_coefficients`).
     """
     composed = _running(maps)[:, -1]
-    active = (coef.gauss[..., 0, :n] > 0) | (coef.gauss[..., 1, :n] > 0)  # (M, q, n)
-    same = jnp.all(active == active[:, :1], axis=(1, 2))
-    scale = jnp.max(jnp.abs(coef.start), axis=(0, 1)) + jnp.finfo(coef.start.dtype).tiny
-    jump = jnp.abs(coef.end[:, :-1] - coef.start[:, 1:]) / scale  # (M, q - 1, T)
-    smooth = same & (jnp.max(jump, axis=(1, 2), initial=0.0) <= 1e-9)
-    return (composed, coef.start[:, 0], coef.end[:, -1], active[:, 0], smooth,
+    return (composed, coef.start[:, 0], coef.end[:, -1], coef.active, coef.smooth,
             jnp.sum(widths, 1))
 
 
