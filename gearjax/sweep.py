@@ -6,8 +6,10 @@ affine maps. The substeps a speed needs fall as ``1 / speed``, so a sweep of
 :data:`_GROUP_POINTS` points or more cuts its sorted speeds into up to :data:`_MAX_GROUPS`
 runs, each with its own grid (:func:`substep_levels`; on the paper grid 3.1x less work);
 the six-DOF pair gives every run of speeds that needs the same substeps its own grid
-(:mod:`gearjax.sweep_six_dof`). Points are batched with ``vmap`` in chunks that bound
-memory, and each chunk is sharded across all JAX devices (``jax.sharding``): one code path for
+(:mod:`gearjax.sweep_six_dof`). The single-DOF points are solved in chunks that bound
+memory, each chunk as one batch with the points on the trailing axis of every intermediate
+(:func:`~gearjax.dynamics.periodic.steady_state`; the six-DOF pair ``vmap`` s its points), and
+each chunk is sharded across all JAX devices (``jax.sharding``): one code path for
 a laptop, a GPU, several GPUs, or several hosts after ``jax.distributed.initialize()``.
 
 The result is an :class:`xarray.Dataset` with labelled dimensions and units (see
