@@ -318,10 +318,13 @@ def _dataset(model, out, torques, zetas, mus, speeds, m, orders, groups, n_devic
         "dte_rms_m": (dims, stats["dte_rms_m"], "m", "RMS of the DTE about its mean"),
         "floquet_multiplier_abs": (dims + ["multiplier"], out["floquet_multiplier_abs"], "1",
                                    "moduli of the Floquet multipliers"),
-        "stable": (dims, out["stable"], "1", "no Floquet multiplier outside the unit circle"),
-        "solver_failed": (dims, ~np.all(np.isfinite(out["floquet_multiplier_abs"]), -1), "1",
+        # (flags as int8: netCDF has no boolean type)
+        "stable": (dims, np.asarray(out["stable"]).astype(np.int8), "1",
+                   "no Floquet multiplier outside the unit circle"),
+        "solver_failed": (dims, (~np.all(np.isfinite(out["floquet_multiplier_abs"]), -1))
+                          .astype(np.int8), "1",
                           "the cycle map overflowed (non-finite multipliers): no verdict"),
-        "contact_loss": (dims, stats["contact_loss"], "1",
+        "contact_loss": (dims, stats["contact_loss"].astype(np.int8), "1",
                          "steady-state DTE reaches zero: the teeth would separate"),
     }
     if "mesh_power_loss_w" in out:
@@ -357,9 +360,6 @@ def _dataset(model, out, torques, zetas, mus, speeds, m, orders, groups, n_devic
     for dim in ("torque_n_m", "damping_ratio"):
         if ds.sizes[dim] == 1:
             ds = ds.squeeze(dim)
-    ds["contact_loss"] = ds["contact_loss"].astype(np.int8)
-    ds["stable"] = ds["stable"].astype(np.int8)
-    ds["solver_failed"] = ds["solver_failed"].astype(np.int8)
     geom = geometry_summary(pair)
     attrs = {f"geometry_{k}": v for k, v in geom.items()}
     attrs.update({
