@@ -27,6 +27,7 @@ def enable_compilation_cache() -> None:
     import jax
 
     from . import stored
+    from .cache_prune import prune_if_due
 
     folder = cache_dir("xla")
     try:
@@ -37,3 +38,5 @@ def enable_compilation_cache() -> None:
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
     jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
     stored.enable(cache_dir("programs"))
+    # (once a day: the least recently used entries beyond GEARJAX_CACHE_MAX_MB go)
+    prune_if_due(folder, cache_dir("programs"))

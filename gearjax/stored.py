@@ -50,6 +50,8 @@ import equinox as eqx
 import jax
 import numpy as np
 
+from .cache_prune import touch
+
 _folder: Path | None = None
 _loaded: dict[str, tuple | None] = {}  # key -> (program, results' layout); None: not storable
 # (a key is here once its first call is done)
@@ -308,6 +310,7 @@ def _load(key: str):
         exported = export.deserialize(bytearray(_path(key, ".jaxexport").read_bytes()))
     except Exception:  # none yet, or a damaged or foreign file: export it (again)
         return None
+    touch(_path(key, ".json"))  # (used now: gearjax.cache_prune keeps what is used)
     return jax.jit(exported.call), layout
 
 

@@ -1,6 +1,7 @@
 """CLI: stiffness, simulate and sweep commands, their files and their error paths."""
 
 import json
+import os
 import subprocess
 import sys
 
@@ -307,6 +308,69 @@ def test_a_bad_older_emitters_choice_is_refused(monkeypatch, capsys):
     err = capsys.readouterr().err.splitlines()
     assert len(err) == 1 and err[0].startswith(
         "gearjax: error: GEARJAX_XLA_OLDER_EMITTERS = 'yes': must be 1")
+
+
+def _cache_entry(folder, name, size, used):
+    """A cache file of ``size`` bytes last used at ``used`` (seconds since the epoch)."""
+    path = folder / name
+    path.write_bytes(b"x" * size)
+    os.utime(path, (used, used))
+    return path
+
+
+def test_the_caches_keep_the_recently_used_within_their_limit(tmp_path):
+    """Over the limit, the least recently used entries go, down to three quarters of it: an
+    XLA program with its ``-atime`` file, a stored program with its layout (the pair goes
+    together, its recency the later of the two); a used entry stays; other files stay."""
+    from gearjax.cache_prune import prune, touch
+
+    xla, programs = tmp_path, tmp_path / "programs"
+    programs.mkdir()
+    day = 86400.0
+    old_xla = [_cache_entry(xla, "jit_f-a-cache", 300, 1 * day),
+               _cache_entry(xla, "jit_f-a-atime", 8, 1 * day)]
+    old_program = [_cache_entry(programs, "b.jaxexport", 300, 2 * day),
+                   _cache_entry(programs, "b.json", 10, 2 * day)]
+    touched = _cache_entry(programs, "c.jaxexport", 300, 3 * day)
+    _cache_entry(programs, "c.json", 10, 3 * day)
+    recent = _cache_entry(xla, "jit_g-d-cache", 300, 4 * day)
+    other = _cache_entry(xla, "thesis.tex", 5000, 0.0)
+    touch(programs / "c.json")  # (loaded now: the most recent)
+    assert prune(xla, programs, 2000) == (0, 0)  # 1228 bytes: within the limit
+    assert prune(xla, programs, 1000) == (2, 618)  # down to 610 <= 750
+    assert not any(f.exists() for f in old_xla + old_program)
+    assert touched.exists() and recent.exists() and other.exists()
+    assert prune(xla, programs, 100) == (2, 610)
+    assert sorted(f.name for f in tmp_path.rglob("*") if f.is_file()) == ["thesis.tex"]
+
+
+def test_the_caches_are_pruned_once_a_day_within_their_limit(tmp_path, monkeypatch):
+    from gearjax.cache_prune import STAMP, prune_if_due
+
+    programs = tmp_path / "programs"
+    programs.mkdir()
+    _cache_entry(tmp_path, "jit_f-a-cache", 2_000_000, 0.0)
+    _cache_entry(tmp_path, "jit_f-b-cache", 2_000_000, 10.0)
+    monkeypatch.setenv("GEARJAX_CACHE_MAX_MB", "0")  # no limit
+    assert prune_if_due(str(tmp_path), str(programs), now=1e6) is None
+    monkeypatch.setenv("GEARJAX_CACHE_MAX_MB", "3")
+    assert prune_if_due(str(tmp_path), str(programs), now=1e6) == (1, 2_000_000)
+    assert (tmp_path / STAMP).exists() and (tmp_path / "jit_f-b-cache").exists()
+    monkeypatch.setenv("GEARJAX_CACHE_MAX_MB", "1")
+    assert prune_if_due(str(tmp_path), str(programs), now=1e6 + 3600) is None  # not yet due
+    assert prune_if_due(str(tmp_path), str(programs), now=1e6 + 86400) == (1, 2_000_000)
+    monkeypatch.delenv("GEARJAX_CACHE_MAX_MB")
+    _cache_entry(tmp_path, "jit_f-c-cache", 2_000_000, 20.0)  # 1024 MB by default
+    assert prune_if_due(str(tmp_path), str(programs), now=1e6 + 2 * 86400) == (0, 0)
+
+
+@pytest.mark.parametrize("value", ["lots", "-1", "inf"])
+def test_a_bad_cache_limit_is_refused(monkeypatch, capsys, value):
+    monkeypatch.setenv("GEARJAX_CACHE_MAX_MB", value)
+    assert main(["geometry", "--preset", "nasa-art", "--json"]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and err[0].startswith(
+        f"gearjax: error: GEARJAX_CACHE_MAX_MB = {value!r}: must be a number of megabytes")
 
 
 def test_human_summary_formats_every_value(capsys):

@@ -90,6 +90,16 @@ def _check_xla_choice() -> None:
                              "the jaxlib versions they were measured with)")
 
 
+def _check_cache_limit() -> None:
+    """``GEARJAX_CACHE_MAX_MB`` (:mod:`gearjax.cache_prune`) is a number >= 0 or unset."""
+    from ..cache_prune import DEFAULT_LIMIT_MB, ENVIRONMENT, valid_limit
+
+    chosen = os.environ.get(ENVIRONMENT)
+    if chosen is not None and chosen.strip() and not valid_limit(chosen):
+        raise GearInputError(ENVIRONMENT, chosen, "must be a number of megabytes >= 0 that the "
+                             f"caches may hold (0: no limit; unset: {DEFAULT_LIMIT_MB})")
+
+
 def _notices_wanted(args) -> bool:
     """Compile notices on a terminal (not with ``--quiet``); ``GEARJAX_COMPILE_NOTICES=1``
     or ``0`` decides instead where set (a log file, a pipe: stderr then stays the error line
@@ -121,6 +131,7 @@ def main(argv: list[str] | None = None) -> int:
     use_cpu_cores()
     try:
         _check_xla_choice()
+        _check_cache_limit()
         parser = build_parser()
         args, extra = parser.parse_known_args(argv)
         if extra:  # name the command's own help, not the program's

@@ -6,6 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..cache_dirs import enable_compilation_cache as enable_compilation_cache
+from ..cache_prune import ENVIRONMENT, STAMP, limit_bytes
 
 _ENTRIES = {"xla": ("*-cache", "*-atime"), "programs": ("*.jaxexport", "*.json"),
             "units": ("*.json", "*.pickle")}
@@ -49,6 +50,7 @@ def run(args) -> None:
     if args.action == "clear":
         for f in files:
             f.unlink(missing_ok=True)
+        (folders["xla"] / STAMP).unlink(missing_ok=True)
         for folder in sorted(folders.values(), key=lambda d: -len(d.parts)):
             try:
                 folder.rmdir()  # only where nothing else is left in it
@@ -56,4 +58,8 @@ def run(args) -> None:
                 pass
         print(f"removed {len(files)} cached files ({size / 1e6:.1f} MB) from {shown}")
     else:
-        print(f"{shown}: {len(files)} cached files, {size / 1e6:.1f} MB")
+        limit = limit_bytes()
+        kept = ("no limit" if limit is None else f"at most {limit / 1e6:.6g} MB kept, the least "
+                "recently used going first")
+        print(f"{shown}: {len(files)} cached files, {size / 1e6:.1f} MB ({kept}; "
+              f"{ENVIRONMENT} sets it)")
