@@ -452,8 +452,8 @@ def steady_state(model: DTEModel, op: Operating, coef: CycleCoefficients) -> Ste
     For one (scalar) operating point, or for a batch: operating values that are arrays of
     one shape ``b`` (broadcast), the result then batched on leading axes as ``jax.vmap`` of the
     scalar call gives it, but computed with the points on the trailing axis of every
-    intermediate (:func:`steady_points_last`), several times faster on a CPU
-    (``experiments/benchmarks/RESULTS.md``)."""
+    intermediate (:func:`steady_points_last`): on a CPU the paper grid's chunks ran about 3x
+    faster than under ``jax.vmap`` (``experiments/benchmarks/RESULTS.md``, session 20)."""
     return batch_first(steady_points_last(model, op, coef))
 
 
