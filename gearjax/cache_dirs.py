@@ -4,6 +4,13 @@ from __future__ import annotations
 
 import os
 
+ENTRIES = {"xla": ("*-cache", "*-atime"), "programs": ("*.jaxexport", "*.json"),
+           "units": ("*.json", "*.pickle")}
+"""The files each cache writes (JAX's compilation cache, :mod:`gearjax.stored`, pint): what
+``gearjax cache clear`` removes and :mod:`gearjax.cache_prune` weighs, and nothing else, so a
+``GEARJAX_CACHE_DIR`` that also holds other files (a home folder typed by mistake) keeps
+them."""
+
 
 def cache_dir(kind: str) -> str:
     """The folder for one kind of cache: ``xla`` (compiled programs), ``programs`` (traced

@@ -9,7 +9,7 @@ they hold more than it. Recency is a file's access or modification time, whichev
 a stored program's is renewed when it is loaded (:func:`touch`); an XLA program's access time
 is kept by the filesystem (with ``relatime``, at least once a day).
 
-Only the caches' own files are considered (the patterns ``gearjax cache clear`` removes), so a
+Only the caches' own files are considered (:data:`gearjax.cache_dirs.ENTRIES`), so a
 ``GEARJAX_CACHE_DIR`` that also holds other files keeps them. An entry that another process
 is reading when it is removed is compiled or traced again there (a missing entry is a miss).
 """
@@ -19,6 +19,8 @@ from __future__ import annotations
 import os
 import time
 from pathlib import Path
+
+from .cache_dirs import ENTRIES
 
 DEFAULT_LIMIT_MB = 1024
 """Both caches together may hold this many megabytes (``GEARJAX_CACHE_MAX_MB`` sets it; the
@@ -52,17 +54,17 @@ def limit_bytes() -> int | None:
 def _entries(xla: Path, programs: Path) -> list[tuple[float, int, list[Path]]]:
     """``(last use, bytes, files)`` of every cache entry: an XLA program (its ``-cache`` file
     and, where JAX keeps one, its ``-atime`` file), a stored program (``.jaxexport`` and
-    ``.json``)."""
+    ``.json``); the files are those of :data:`gearjax.cache_dirs.ENTRIES`, an entry's files
+    those that differ only in the pattern's suffix."""
     groups: dict[tuple[str, str], list[Path]] = {}
-    if xla.is_dir():
-        for f in xla.iterdir():
-            for suffix in ("-cache", "-atime"):
-                if f.name.endswith(suffix):
-                    groups.setdefault(("xla", f.name[:-len(suffix)]), []).append(f)
-    if programs.is_dir():
-        for f in programs.iterdir():
-            if f.suffix in (".jaxexport", ".json"):
-                groups.setdefault(("programs", f.stem), []).append(f)
+    for kind, folder in (("xla", xla), ("programs", programs)):
+        if not folder.is_dir():
+            continue
+        suffixes = [pattern.removeprefix("*") for pattern in ENTRIES[kind]]
+        for f in folder.iterdir():
+            for suffix in suffixes:
+                if f.name.endswith(suffix) and f.is_file():
+                    groups.setdefault((kind, f.name[:-len(suffix)]), []).append(f)
     out = []
     for files in groups.values():
         used, size, kept = 0.0, 0, []

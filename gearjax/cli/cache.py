@@ -5,14 +5,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ..cache_dirs import ENTRIES as _ENTRIES
 from ..cache_dirs import enable_compilation_cache as enable_compilation_cache
 from ..cache_prune import ENVIRONMENT, STAMP, limit_bytes
-
-_ENTRIES = {"xla": ("*-cache", "*-atime"), "programs": ("*.jaxexport", "*.json"),
-            "units": ("*.json", "*.pickle")}
-"""The files each cache writes (JAX's compilation cache, :mod:`gearjax.stored`, pint): ``clear``
-removes these and nothing else, so a ``GEARJAX_CACHE_DIR`` that also holds other files (a home
-folder typed by mistake) keeps them."""
 
 
 def add_parser(sub) -> None:
