@@ -72,7 +72,7 @@ class SwitchingCoefficients(eqx.Module):
     :func:`prepare`: ``drive`` (M, q, 2, 6), the slot sums of drive contact
     (:func:`~gearjax.dynamics.contact.drive_sums`) at the Gauss points; ``active`` (M, n),
     the slots with stiffness in each output interval, and ``smooth`` (M,), whether the interval
-    has no jump inside (:func:`_blocks`).
+    has no jump inside (then a pass may take it in one step: the module docstring).
     """
 
     grid: PhaseGrid
@@ -203,11 +203,6 @@ class Pass(eqx.Module):
     maps: Array  # (M, q, 2, 6): each substep's affine map, drive contact and free flight
     composed: Array  # (M, 2, 6): each output interval's
     prefix: Array  # (M / G, G, 2, 6): from a group's start to each of its intervals' ends
-    start: Array  # (M, T): terms at the start of each interval
-    end: Array  # (M, T): and at its end
-    active: Array  # (M, n): slots with stiffness in the interval
-    smooth: Array  # (M,): no jump inside the interval
-    width: Array  # (M,)
     whole: bool = eqx.field(static=True, default=True)
     """Take intervals and groups whole where no switch can occur (False: every substep, the
     reference the tests compare with)."""
@@ -236,10 +231,9 @@ def prepare(model: NonlinearModel, coef, p: Params, whole: bool = True) -> Pass:
                       jnp.zeros_like(widths), jnp.ones_like(widths), r2 * widths], -1)
     maps = jnp.stack([uniform(), free], 1)
     maps = maps.reshape(m, q, 2, 6)
-    composed, start, end, active, smooth, width = _blocks(coef, maps, widths.reshape(m, q))
+    composed = _running(maps)[:, -1]
     return Pass(coef=coef, p=p, maps=maps, composed=composed,
-                prefix=_prefix(composed, _group_size(m)), start=start, end=end,
-                active=active, smooth=smooth, width=width, whole=whole)
+                prefix=_prefix(composed, _group_size(m)), whole=whole)
 
 
 def cycle(model: NonlinearModel, coef: SwitchingCoefficients | Pass, p: Params, x0: Array,
@@ -343,11 +337,14 @@ def _cycle(model: NonlinearModel, pre: Pass, x0: Array, save: bool):
     m = grid.samples_per_cycle
     fine = (jnp.asarray(grid.start), jnp.asarray(grid.h), coef.gauss, coef.start, coef.end,
             coef.piece, pre.maps)
-    blocks = (pre.composed, pre.start, pre.end, pre.active, pre.smooth, pre.width)
+    # per output interval: its composed map, the terms at its ends, its active slots, whether
+    # it is smooth, its width (see the module docstring)
+    blocks = (pre.composed, coef.start[:, 0], coef.end[:, -1], coef.active, coef.smooth,
+              jnp.sum(jnp.asarray(coef.grid.h), 1))
 
     def interval(carry, inp):
         """One output interval: its composed map where no switch can occur in it, else the
-        substeps one by one (see :func:`_blocks`)."""
+        substeps one by one (see the module docstring)."""
         x, acc = carry
         bmap, start, end, active, smooth, w, fine_inp = inp
         g0, dg0 = switches(start, x[0], x[1], p, active)
@@ -469,29 +466,6 @@ def _compose(first, then):
     """The affine map ``then o first`` (six-component maps on the last axis)."""
     return jnp.stack(_matmul_aff(tuple(jnp.moveaxis(then, -1, 0)),
                                  tuple(jnp.moveaxis(first, -1, 0))), -1)
-
-
-def _blocks(coef: SwitchingCoefficients, maps, widths):
-    """What the pass over the cycle needs per output interval to take it in one step.
-
-    In an interval with no jump inside (the terms continuous across its substep edges, the
-    same slots active throughout) and a region with precomputed maps (all active pairs in
-    drive contact, or free flight), the state moves by the composition of its substeps' maps,
-    exactly as substep by substep, unless a switching function has a root in the interval.
-    The switching functions along the flow are smooth there, so the cubic Hermite from their
-    values and rates at the two ends (error ``(r w)^4 / 384``) tells: if the control points of
-    its Bernstein form keep one sign with a margin, no switch occurs and the interval is one
-    step; otherwise (a jump inside, back contact, a mixed region) the substeps are taken one
-    by one with every switch located, as before. Near contact loss that is a few intervals
-    per cycle, so a pass costs about ``M`` steps instead of ``M q``.
-
-    Returns the composed maps ``(M, 2, 6)``, the terms at the start and end of each interval,
-    its active slots ``(M, n)``, whether it is smooth ``(M,)`` and its width ``(M,)``; all but
-    the maps were formed with the coefficients (:func:`switching_coefficients`).
-    """
-    composed = _running(maps)[:, -1]
-    return (composed, coef.start[:, 0], coef.end[:, -1], coef.active, coef.smooth,
-            jnp.sum(widths, 1))
 
 
 def cycle_map(model, coef, p, x0):
