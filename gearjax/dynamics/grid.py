@@ -67,8 +67,12 @@ def _jumps_inside(jumps, samples_per_cycle: int) -> dict[int, list[float]]:
 
 def min_substeps(jumps, samples_per_cycle: int) -> int:
     """Fewest substeps per output interval that leave one substep between any two jumps."""
-    return max((len(v) for v in _jumps_inside(jumps, samples_per_cycle).values()),
-               default=0) + 1
+    return _fewest(_jumps_inside(jumps, samples_per_cycle))
+
+
+def _fewest(inside: dict) -> int:
+    """:func:`min_substeps` from :func:`_jumps_inside`."""
+    return max((len(v) for v in inside.values()), default=0) + 1
 
 
 def _split(edges, q: int, ragged: bool) -> tuple[list, list]:
@@ -101,12 +105,13 @@ def build_grid(jumps, samples_per_cycle: int, substeps: int, *,
     with zero-width substeps (:attr:`PhaseGrid.count`). A ragged grid needs no minimum: one
     substep per interval is allowed."""
     m, q = samples_per_cycle, substeps
-    if not ragged and q < min_substeps(jumps, m):
-        raise ValueError(f"substeps={q} is below the {min_substeps(jumps, m)} the jumps need")
-    if q < 1:
-        raise ValueError(f"substeps={q} must be at least 1")
     jumps = sorted(float(j) % 1.0 for j in jumps)
     inside = _jumps_inside(jumps, m)
+    need = _fewest(inside)
+    if not ragged and q < need:
+        raise ValueError(f"substeps={q} is below the {need} the jumps need")
+    if q < 1:
+        raise ValueError(f"substeps={q} must be at least 1")
     cut = {k: _split([k / m, *js, (k + 1) / m], q, ragged) for k, js in inside.items()}
     width = max([q, *(len(r[0]) for r in cut.values())])
     # the intervals without a jump: q equal substeps (as _split cuts them)
