@@ -72,15 +72,10 @@ class progress_line:
         Progress.enabled = False
 
 
-def _report(cost):
-    jax.debug.callback(Progress.report, cost)
-
-
 def _residuals(y, problem):
+    """The residuals at ``y = (theta, phases, offsets)`` (for a caller's own optimiser)."""
     theta, phases, offsets = y
-    r = problem.residuals(problem.physical(theta), phases, offsets)
-    _report(0.5 * jnp.sum(jax.lax.stop_gradient(r) ** 2))
-    return r
+    return problem.residuals(problem.physical(theta), phases, offsets)
 
 
 LM_CHUNK = 8
@@ -187,12 +182,13 @@ def _per_residual_loss(r, huber):
     return jnp.where(huber, hub, 0.5 * r**2)
 
 
-@stored_jit(label="the optax fit")
-def _optax_minimise(problem, y0, huber, optimizer: str, max_steps, gtol):
-    """Minimise ``sum loss(residuals)`` with optax from ``y0 = (theta, phases, offsets)``
-    (the Huber loss where the boolean array ``huber`` is true, else least squares).
+OPTAX_CHUNK = 16
+"""optax iterations per compiled call (as :data:`LM_CHUNK`: the progress line between calls,
+no host callback in the program, so the compilation cache keeps it)."""
 
-    Returns ``(y, steps, grad_norm)``; the offsets are optimised in units of ``scale_d``."""
+
+def _optax_parts(problem, huber, optimizer: str):
+    """The objective in ``z = (theta, phases, offsets / scale_d)`` and the optax optimiser."""
     import optax
 
     def objective(z):
@@ -200,16 +196,33 @@ def _optax_minimise(problem, y0, huber, optimizer: str, max_steps, gtol):
         r = problem.residuals(problem.physical(theta), phases, offsets * problem.scale_d)
         return jnp.sum(_per_residual_loss(r, huber))
 
-    theta, phases, offsets = y0
-    z0 = (theta, phases, offsets / problem.scale_d)
-    opt = optax.lbfgs() if optimizer == "lbfgs" else optax.adam(1e-2)
+    return objective, optax.lbfgs() if optimizer == "lbfgs" else optax.adam(1e-2)
+
+
+@stored_jit(label="the optax fit's start")
+def _optax_start(z0, optimizer: str):
+    """The optimiser's state at ``z0``, flat, each leaf strongly typed as the loop keeps it."""
+    _, opt = _optax_parts(None, False, optimizer)
+    return [jnp.asarray(x, dtype=jnp.result_type(x)) for x in
+            jax.tree_util.tree_leaves(opt.init(z0))]
+
+
+@stored_jit(label="the optax fit")
+def _optax_iterations(problem, z, state, k, g, until, huber, optimizer: str, gtol):
+    """optax iterations from ``z`` (its optimiser's flat ``state``, ``k`` steps taken, ``g``
+    the last relative gradient) until ``k`` reaches ``until`` or ``g <= gtol``: the same
+    ``(z, state, k, g)`` and the last objective value."""
+    import optax
+
+    objective, opt = _optax_parts(problem, huber, optimizer)
+    state = jax.tree_util.tree_unflatten(jax.tree_util.tree_structure(opt.init(z)), state)
     value_and_grad = optax.value_and_grad_from_state(objective)
 
-    def gnorm(g):
-        return jnp.sqrt(sum(jnp.sum(x**2) for x in jax.tree_util.tree_leaves(g)))
+    def gnorm(grad):
+        return jnp.sqrt(sum(jnp.sum(x**2) for x in jax.tree_util.tree_leaves(grad)))
 
     def step(carry):
-        z, state, k, _ = carry
+        z, state, k, _, _ = carry
         if optimizer == "lbfgs":  # the line search keeps the value and gradient it found
             value, grad = value_and_grad(z, state=state)
             updates, state = opt.update(grad, state, z, value=value, grad=grad,
@@ -217,16 +230,37 @@ def _optax_minimise(problem, y0, huber, optimizer: str, max_steps, gtol):
         else:
             value, grad = jax.value_and_grad(objective)(z)
             updates, state = opt.update(grad, state, z)
-        _report(value)
-        return optax.apply_updates(z, updates), state, k + 1, gnorm(grad) / (1 + value)
+        return optax.apply_updates(z, updates), state, k + 1, gnorm(grad) / (1 + value), value
 
     def more(carry):
-        _, _, k, g = carry
-        return (k < max_steps) & (g > gtol)
+        _, _, k, g, _ = carry
+        return (k < until) & (g > gtol)
 
-    z, _, steps, g = jax.lax.while_loop(more, step, (z0, opt.init(z0), 0, jnp.inf))
+    z, state, k, g, value = jax.lax.while_loop(more, step, (z, state, k, g, jnp.inf + g))
+    return z, jax.tree_util.tree_leaves(state), k, g, value
+
+
+def _optax_minimise(problem, y0, huber, optimizer: str, max_steps: int, gtol: float):
+    """Minimise ``sum loss(residuals)`` with optax from ``y0 = (theta, phases, offsets)``
+    (the Huber loss where ``huber``, else least squares), :data:`OPTAX_CHUNK` iterations per
+    compiled call. Returns ``(y, steps, grad_norm)``; the offsets are optimised in units of
+    ``scale_d``."""
+    theta, phases, offsets = (np.asarray(a, dtype=float) for a in y0)  # (set up in NumPy)
+    scale = float(problem.scale_d)
+    z = tuple(jnp.asarray(a) for a in (theta, phases, offsets / scale))
+    state = _optax_start(z, optimizer)
+    k, g = jnp.asarray(np.int32(0)), jnp.asarray(np.float64(np.inf))
+    huber, gtol = np.asarray(huber), np.asarray(gtol, dtype=float)
+    while True:
+        before = int(k)
+        until = np.int32(min(before + OPTAX_CHUNK, max_steps))
+        z, state, k, g, value = _optax_iterations(problem, z, state, k, g, until, huber,
+                                                   optimizer, gtol)
+        Progress.report(float(value), int(k) - before)
+        if int(k) >= max_steps or not float(g) > gtol:
+            break
     theta, phases, offsets = z
-    return (theta, phases, offsets * problem.scale_d), steps, g
+    return (theta, phases, jnp.asarray(np.asarray(offsets) * scale)), int(k), float(g)
 
 
 @stored_jit(label="the fit's Jacobian")
@@ -264,9 +298,7 @@ def _solve(problem, y0, loss, optimizer, max_steps, rtol=1e-8, atol=1e-10):
                              "are not finite")
         return y, steps, ok, why, (r, jac)
     # the loss, the step budget and the tolerance are inputs: one program serves them all
-    y, steps, g = _optax_minimise(problem, y0, np.asarray(loss == "huber"), optimizer,
-                                  np.asarray(max_steps), np.asarray(1e-9))
-    steps, g = int(steps), float(g)
+    y, steps, g = _optax_minimise(problem, y0, loss == "huber", optimizer, max_steps, 1e-9)
     ok = bool(g <= (1e-9 if optimizer == "lbfgs" else 1e-5))
     why = "" if ok else f"{optimizer} stopped after {steps} steps, relative gradient {g:.3g}"
     return y, steps, ok, why, None

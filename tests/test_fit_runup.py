@@ -86,3 +86,22 @@ def test_runup_csv_and_cli(data, tmp_path, capsys):
                        (["--fit", "mu_per_trace"], "--fit")):
         assert main(["fit", "--preset", "nasa-art", "--runup", str(path)] + extra) == 2
         assert key in capsys.readouterr().err
+
+
+def test_the_optax_fit_holds_no_host_callback(data, monkeypatch):
+    """The optax fit's program has no host callback (its progress line is printed between
+    calls, as Levenberg-Marquardt's), so the compilation caches can keep it: with a callback
+    inside, every process traced and compiled it afresh (17 s of each first run-up fit)."""
+    import equinox as eqx
+
+    from gearjax import fitting
+
+    pf, model, speeds, amp = data
+    ru = check_runup(np.repeat(speeds, 5), np.tile(np.arange(1, 6), speeds.size), amp.ravel(),
+                     pf.input_torque)
+    calls, real = [], fitting._optax_iterations
+    monkeypatch.setattr(fitting, "_optax_iterations", lambda *a: calls.append(a) or real(*a))
+    fit_runup(model, ru, max_steps=2)
+    assert len(calls) == 1
+    text = eqx.filter_jit(real.__wrapped__).lower(*calls[0]).as_text()
+    assert "while" in text and "callback" not in text
