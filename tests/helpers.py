@@ -167,14 +167,13 @@ def two_dof_reference(pair, u_k, speed, torque, mu, zeta, cycles, samples, with_
             energy = y[4]
         for a, b in zip(jumps[:-1], jumps[1:], strict=True):
             grid = np.arange(samples) / samples
-            ts = (c + grid[(grid >= a) & (grid < b)]) * tc
+            # the samples in [a, b) and the interval's end, whose state starts the next one
+            ts = np.append((c + grid[(grid >= a) & (grid < b)]) * tc, (c + b) * tc)
             sol = solve_ivp(rhs, ((c + a) * tc, (c + b) * tc), y, method="DOP853", rtol=1e-12,
                             atol=1e-16, t_eval=ts)
-            y = sol.y[:, -1] if sol.t.size and sol.t[-1] == (c + b) * tc else solve_ivp(
-                rhs, ((c + a) * tc, (c + b) * tc), y, method="DOP853", rtol=1e-12,
-                atol=1e-16).y[:, -1]
+            y = sol.y[:, -1]
             if c == cycles - 1:
-                out.append(rb1 * sol.y[0] - rb2 * sol.y[2])
+                out.append((rb1 * sol.y[0] - rb2 * sol.y[2])[:-1])
     dte = np.concatenate(out)
     return (dte, (y[4] - energy) / tc) if with_loss else dte
 
