@@ -40,14 +40,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from .dynamics.model import DTEModel, Operating, check_load
-from .dynamics.periodic import (
-    coefficients_jit,
-    cycle_coefficients,
-    fold_law,
-    make_grid,
-    steady_state,
-)
+from .dynamics.periodic import coefficients_jit, cycle_coefficients, fold_law, steady_state
 from .dynamics.post import periodic_hermite
+from .dynamics.substeps import make_grid
 from .errors import GearInputError, SolverError
 from .fitting import (  # noqa: F401  (re-exported: the fit's public names and test hooks)
     HUBER_DELTA,

@@ -28,8 +28,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from .dynamics.model import DTEModel, Operating, check_load
-from .dynamics.periodic import coefficients_jit, fold_law, make_grid, steady_state
+from .dynamics.periodic import coefficients_jit, fold_law, steady_state
 from .dynamics.post import order_amplitudes
+from .dynamics.substeps import make_grid
 from .errors import GearInputError, SolverError
 from .fit import FitResult
 from .fitting import (

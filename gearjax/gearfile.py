@@ -110,14 +110,14 @@ class PairFile:
                          roughness=lub["roughness"], oil_type=lub.get("oil_type", "mineral"))
 
     def bearings(self, stiffness: float | None = None):
-        """The six-DOF :class:`~gearjax.dynamics.six_dof.Bearings` from the file's ``mass`` and
+        """The six-DOF :class:`~gearjax.dynamics.bearings.Bearings` from the file's ``mass`` and
         ``bearing_*`` keys; ``stiffness`` (N/m) overrides both directions of both bearings.
 
         Per gear: ``bearing_stiffness_oloa`` defaults to ``bearing_stiffness_loa``; damping is
         ``bearing_damping_ratio`` or explicit ``bearing_damping_loa`` (default 0) and
         ``bearing_damping_oloa`` (default the LOA value).
         """
-        from .dynamics.six_dof import make_bearings
+        from .dynamics.bearings import make_bearings
 
         need = ("mass",) + (() if stiffness is not None else ("bearing_stiffness_loa",))
         sup = {g: (self.supports or {}).get(g, {}) for g in ("pinion", "gear")}

@@ -32,12 +32,9 @@ from jax.sharding import Mesh, NamedSharding, PartitionSpec
 from .dynamics.efficiency import efficiency, loss_coefficients, steady_state_and_loss
 from .dynamics.hunting import hunting_period
 from .dynamics.model import DTEModel, Operating, check_load, check_operating
-from .dynamics.periodic import (
-    cycle_coefficients,
-    make_grid,
-    substeps_by_speed,
-)
+from .dynamics.periodic import cycle_coefficients
 from .dynamics.post import order_amplitudes
+from .dynamics.substeps import make_grid, substeps_by_speed
 from .errors import GearInputError
 from .geometry import geometry_summary
 from .stiffness.energy import tooth_model_warnings
@@ -127,7 +124,7 @@ def sweep(
             the slowest speed of each of up to three speed groups: :func:`substep_levels`;
             the ``substeps_by_speed`` attribute lists them).
         devices: devices to shard over (default all of ``jax.devices()``).
-        bearings: :class:`~gearjax.dynamics.six_dof.Bearings` for the six-DOF pair
+        bearings: :class:`~gearjax.dynamics.bearings.Bearings` for the six-DOF pair
             (translations along and off the line of action); ``None``: the single-DOF model.
 
     Returns:

@@ -20,7 +20,8 @@ import xarray as xr
 
 from .dynamics.hunting import ToothErrors, hunting_period, hunting_states, line_amplitudes
 from .dynamics.model import DTEModel, Operating, check_load, require_coulomb
-from .dynamics.periodic import coefficients_jit, make_grid
+from .dynamics.periodic import coefficients_jit
+from .dynamics.substeps import make_grid
 from .stored import stored_jit
 from .sweep import grid_values
 

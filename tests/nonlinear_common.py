@@ -10,6 +10,7 @@ import gearjax
 from gearjax.dynamics import Operating, periodic_response, rpm
 from gearjax.dynamics import shooting as sh
 from gearjax.dynamics import switching as sw
+from gearjax.dynamics import switching_grid as sg
 from gearjax.dynamics.contact import Contact, NonlinearModel, back_side_phase, params
 
 PAIR = gearjax.load_preset("nasa-art").pair
@@ -31,8 +32,8 @@ CYCLE = eqx.filter_jit(sw.cycle)
 def orbit(model, backlash, speed_rpm, mu, zeta, start=None):
     nl = NonlinearModel(model, Contact(backlash, back_side_phase(PAIR)))
     op = Operating(rpm(speed_rpm), TORQUE, mu, zeta)
-    q = sw.substeps_for(nl, [rpm(6000.0)], [zeta], M)  # one grid (one compile) for every test
-    coef = sw.compiled_coefficients(nl, sw.make_switching_grid(nl, M, q))
+    q = sg.substeps_for(nl, [rpm(6000.0)], [zeta], M)  # one grid (one compile) for every test
+    coef = sg.compiled_coefficients(nl, sg.make_switching_grid(nl, M, q))
     p = params(nl, op)
     if start is None:
         lin = periodic_response(model, op, M, allow_unstable=True)

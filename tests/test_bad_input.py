@@ -158,7 +158,7 @@ def test_too_slow_a_speed_names_the_slowest_that_fits(pair):
     """A speed whose phase grid would not fit in memory is refused before anything is
     allocated, and the message says which speeds (or sample counts) would do."""
     from gearjax.dynamics import DTEModel, rpm
-    from gearjax.dynamics.periodic import MAX_SUBSTEPS_PER_CYCLE, make_grid
+    from gearjax.dynamics.substeps import MAX_SUBSTEPS_PER_CYCLE, make_grid
     from gearjax.stiffness import EqualSharing
 
     model = DTEModel(EqualSharing(pair, 2e9))

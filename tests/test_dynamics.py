@@ -18,7 +18,8 @@ from gearjax.dynamics import (
     periodic_response,
     rpm,
 )
-from gearjax.dynamics.periodic import cycle_coefficients, make_grid, steady_state
+from gearjax.dynamics.periodic import cycle_coefficients, steady_state
+from gearjax.dynamics.substeps import make_grid
 from gearjax.stiffness import PairCurve, Scaled, evaluate
 
 LBF, IN = 4.4482216152605, 0.0254

@@ -16,7 +16,8 @@ from gearjax.dynamics.efficiency import (
     mesh_power_loss,
     steady_state_and_loss,
 )
-from gearjax.dynamics.periodic import cycle_coefficients, make_grid, steady_state
+from gearjax.dynamics.periodic import cycle_coefficients, steady_state
+from gearjax.dynamics.substeps import make_grid
 from gearjax.friction import make_law
 from gearjax.stiffness import PairCurve, PotentialEnergy
 from gearjax.stiffness.factory import build_stiffness

@@ -84,7 +84,7 @@ def test_jacobian_against_finite_differences(setup):
     pf, model, clean = setup
     traces = _noisy(pf, clean, 0)
     res = fit(model, traces, ("mu", "damping_ratio"), mu=MU, damping_ratio=ZETA)
-    from gearjax.dynamics.periodic import make_grid
+    from gearjax.dynamics.substeps import make_grid
 
     grid = make_grid(model, np.array(SPEEDS) * np.pi / 30, 256)
     prob = _Problem(base=model.stiffness, base_mean=model.mean_stiffness, grid=grid,

@@ -109,7 +109,8 @@ def test_smooth_reversal_tends_to_the_sign_and_is_differentiable():
     model = DTEModel(build_stiffness(PF, "ideal"), friction=make_law("coulomb",
                                                                       slip_velocity=0.5))
 
-    from gearjax.dynamics.periodic import coefficients_jit, make_grid, steady_state
+    from gearjax.dynamics.periodic import coefficients_jit, steady_state
+    from gearjax.dynamics.substeps import make_grid
 
     def ptp(speed):
         op = Operating(speed, PF.input_torque, 0.1, 0.05)

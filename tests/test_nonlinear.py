@@ -271,7 +271,8 @@ def test_concrete_post_processing_in_numpy_traced_in_jax():
     loss = sampled_power_loss(model, op, tau, drive)
     assert loss > 0 and loss == pytest.approx(sampled_power_loss(
         model, op, jnp.asarray(tau), jnp.asarray(drive)), rel=1e-14)
-    from gearjax.dynamics.periodic import _solve_jit, coefficients_jit, make_grid, to_physical
+    from gearjax.dynamics.periodic import _solve_jit, coefficients_jit, to_physical
+    from gearjax.dynamics.substeps import make_grid
 
     lin = periodic_response(model, op, M)
     assert isinstance(lin.dte, np.ndarray)

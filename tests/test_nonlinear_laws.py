@@ -121,7 +121,7 @@ def test_continuation_carries_the_speed_into_the_law():
     not the one with the law frozen at the starting speed. (The start, and both shots, are
     the library's own single-point programs on the branch's grid: one compile serves all.)"""
     import gearjax
-    from gearjax.dynamics import switching as sw
+    from gearjax.dynamics import switching_grid as sg
     from gearjax.dynamics.contact import NonlinearModel, params
     from gearjax.dynamics.continuation import continue_branch
     from gearjax.dynamics.nonlinear import _shoot
@@ -134,8 +134,8 @@ def test_continuation_carries_the_speed_into_the_law():
     start = nonlinear_response(model, contact, op, M)
     assert start.method == "shooting"
     # the grid nonlinear_response used at 14000 rpm is the branch's (slowest 12500 rpm)
-    q = sw.substeps_for(nl, [op.speed], [op.zeta], M)
-    assert q == sw.substeps_for(nl, [rpm(12500.0)], [op.zeta], M)
+    q = sg.substeps_for(nl, [op.speed], [op.zeta], M)
+    assert q == sg.substeps_for(nl, [rpm(12500.0)], [op.zeta], M)
     xs = float(model.static_deflection(TORQUE))
     tc = float(model.pair.mesh_period(op.speed))
     x_start = (float(start.dte[0]) / xs, float(start.dte_rate[0]) * tc / xs)
@@ -145,10 +145,10 @@ def test_continuation_carries_the_speed_into_the_law():
     assert end < 13200.0
     at_end = params(nl, Operating(rpm(end), TORQUE, 1.5, 0.05))
     x_end = np.asarray(branch.x0[-1])  # (NumPy, as nonlinear_response passes its start)
-    grid = sw.make_switching_grid(nl, M, q)
+    grid = sg.make_switching_grid(nl, M, q)
 
     def shot(law_rpm):  # the orbit at the end speed, the law evaluated at law_rpm
-        coef = sw.compiled_coefficients(nl, grid, speed=jnp.asarray(rpm(law_rpm)),
+        coef = sg.compiled_coefficients(nl, grid, speed=jnp.asarray(rpm(law_rpm)),
                                         torque=jnp.asarray(TORQUE))
         return _shoot(nl, coef, at_end, x_end, 1)
 

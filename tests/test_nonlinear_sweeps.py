@@ -15,6 +15,7 @@ from reference_impact import reference_cycles
 
 from gearjax.dynamics import DTEModel, Operating, periodic_response, rpm
 from gearjax.dynamics import switching as sw
+from gearjax.dynamics import switching_grid as sg
 from gearjax.dynamics.contact import Contact, NonlinearModel, back_side_phase, params
 from gearjax.stiffness import EqualSharing
 
@@ -45,7 +46,7 @@ def test_the_speed_scan_is_made_ready_ahead_for_the_calls(ideal, monkeypatch):
 
     def recorded(name, args):
         found = real(name, args)
-        if "sweep_nonlinear._lines" in name:
+        if "speed_scan.lines" in name:
             keys.append(None if found is None else found[0])
         return found
 
@@ -107,8 +108,8 @@ def test_period_doubled_orbit_at_the_parametric_resonance(ideal):
     lin = periodic_response(ideal, op, M, allow_unstable=True)
     assert not bool(lin.stable)
     nl = NonlinearModel(ideal, Contact(backlash, back_side_phase(PAIR)))
-    q = sw.substeps_for(nl, [rpm(6000.0)], [zeta], M)
-    coef = sw.compiled_coefficients(nl, sw.make_switching_grid(nl, M, q))
+    q = sg.substeps_for(nl, [rpm(6000.0)], [zeta], M)
+    coef = sg.compiled_coefficients(nl, sg.make_switching_grid(nl, M, q))
     p = params(nl, op)
     found = _FIND(nl, coef, p, jnp.array([1.0, 0.0]), 600)
     orbit = found.orbit

@@ -12,6 +12,8 @@ from helpers import Harmonic, six_dof_reference
 
 from gearjax.dynamics import DTEModel, Operating, periodic_response, rpm
 from gearjax.dynamics import six_dof as s6
+from gearjax.dynamics.bearings import Bearings, make_bearings
+from gearjax.dynamics.six_dof_march import march_6dof, march_histories
 from gearjax.errors import GearInputError
 from gearjax.stiffness import PairCurve
 
@@ -26,7 +28,7 @@ def mesh(pair, curve):
 
 
 def bearings(k, ratio=0.05, kx=None):
-    return s6.make_bearings([1.18, 1.82], k, kx, damping_ratio=ratio)
+    return make_bearings([1.18, 1.82], k, kx, damping_ratio=ratio)
 
 
 def test_rigid_bearings_are_the_single_dof_model(mesh):
@@ -87,7 +89,7 @@ def test_modes_of_the_mean_system(pair):
     k0, zeta = 6e8, 0.03
     mesh = DTEModel(Harmonic(pair, jnp.asarray(k0), jnp.asarray(0.0)))
     m1, m2, k1, k2, kx1, kx2, zb = 1.18, 1.82, 2e8, 3e8, 1.5e8, 4e8, 0.02
-    b = s6.make_bearings([m1, m2], [k1, k2], [kx1, kx2], damping_ratio=zb)
+    b = make_bearings([m1, m2], [k1, k2], [kx1, kx2], damping_ratio=zb)
     speed = rpm(4000.0)
     r = s6.periodic_response_6dof(s6.SixDOFModel(mesh, b), Operating(speed, TORQUE, 0.0, zeta),
                                   M)
@@ -118,7 +120,7 @@ def test_against_independent_scipy_integration(pair, curve, mesh):
     b["cy"] = [2 * 0.1 * math.sqrt(k * m) for k, m in zip(b["ky"], b["m"], strict=True)]
     b["cx"] = [2 * 0.1 * math.sqrt(k * m) for k, m in zip(b["kx"], b["m"], strict=True)]
     speed, mu, zeta = rpm(6000.0), 0.1, 0.1
-    model = s6.SixDOFModel(mesh, s6.make_bearings(b["m"], b["ky"], b["kx"],
+    model = s6.SixDOFModel(mesh, make_bearings(b["m"], b["ky"], b["kx"],
                                                   damping_loa=b["cy"], damping_oloa=b["cx"]))
     h = s6.periodic_response_6dof(model, Operating(speed, TORQUE, mu, zeta), M).histories
     dte, loa, oloa, fr = six_dof_reference(pair, curve, b, float(speed), TORQUE, mu, zeta,
@@ -132,8 +134,8 @@ def test_diffrax_march_settles_on_the_periodic_state(mesh):
     model = s6.SixDOFModel(mesh, bearings(1e8, 0.15))
     op = Operating(rpm(7000.0), TORQUE, 0.1, 0.1)
     h = s6.periodic_response_6dof(model, op, M).histories
-    res, y = s6.march_6dof(model, op, cycles=70, samples_per_cycle=M)
-    marched = s6.march_histories(model, op, res.phase, y)
+    res, y = march_6dof(model, op, cycles=70, samples_per_cycle=M)
+    marched = march_histories(model, op, res.phase, y)
     for key in ("dte_m", "pinion_bearing_oloa_n", "gear_bearing_loa_n"):
         last = np.asarray(marched[key])[-M - 1:-1]
         assert np.max(np.abs(last - np.asarray(h[key]))) < 1e-6 * np.ptp(np.asarray(h[key]))
@@ -146,7 +148,7 @@ def test_gradients_against_finite_differences(mesh):
 
     def outputs(p):
         mu, zeta, kx = p
-        b = s6.Bearings(base.mass, base.stiffness_loa, base.stiffness_oloa * kx,
+        b = Bearings(base.mass, base.stiffness_loa, base.stiffness_oloa * kx,
                         base.damping_loa, base.damping_oloa)
         model = s6.SixDOFModel(mesh, b)
         op = Operating(rpm(5000.0), TORQUE, mu, zeta)
@@ -168,13 +170,13 @@ def test_gradients_against_finite_differences(mesh):
 
 def test_bad_bearings_are_refused(mesh):
     with pytest.raises(GearInputError, match="pinion.mass"):
-        s6.make_bearings([-1.0, 1.0], 1e8)
+        make_bearings([-1.0, 1.0], 1e8)
     with pytest.raises(GearInputError, match="gear.bearing_stiffness_loa"):
-        s6.make_bearings([1.0, 1.0], [1e8, float("nan")])
+        make_bearings([1.0, 1.0], [1e8, float("nan")])
     with pytest.raises(GearInputError, match="friction_on_elastic_only"):
         s6.SixDOFModel(DTEModel(mesh.stiffness, friction_on_elastic_only=True), bearings(1e8))
     with pytest.raises(GearInputError, match="marching needs finite"):
-        s6.march_6dof(s6.SixDOFModel(mesh, bearings(np.inf)),
+        march_6dof(s6.SixDOFModel(mesh, bearings(np.inf)),
                       Operating(rpm(5000.0), TORQUE, 0.1, 0.05), cycles=2)
 
 

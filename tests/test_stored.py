@@ -9,7 +9,8 @@ import pytest
 
 import gearjax.stored as stored
 from gearjax.dynamics.model import DTEModel
-from gearjax.dynamics.periodic import coefficients_jit, make_grid
+from gearjax.dynamics.periodic import coefficients_jit
+from gearjax.dynamics.substeps import make_grid
 from gearjax.stiffness import PotentialEnergy, evaluate
 
 

@@ -144,7 +144,7 @@ def test_speed_groups_match_one_grid(model, paper_sweep):
     the peak-to-peak (every seventh speed), the loss to 1e-4, and a fast speed equals its
     single-point solve; a smaller sweep keeps one grid."""
     from gearjax.dynamics import Operating, periodic_response, rpm
-    from gearjax.dynamics.periodic import auto_substeps
+    from gearjax.dynamics.substeps import auto_substeps
 
     groups = paper_sweep.attrs["substeps_by_speed"].split("; ")
     assert 2 <= len(groups) <= 3, groups

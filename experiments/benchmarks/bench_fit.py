@@ -43,7 +43,7 @@ def main():
     t_warm = time.perf_counter() - t0
 
     # SciPy baseline on the same residuals (compiled once), 2-point finite differences
-    from gearjax.dynamics.periodic import make_grid
+    from gearjax.dynamics.substeps import make_grid
     from gearjax.fit import _Problem
 
     grid = make_grid(model, np.array([tr.speed for tr in traces]), 256)

@@ -57,7 +57,8 @@ def runup(pf, model, rng):
               f"mu = {r.estimates['mu']:.5f}+-{r.std_errors['mu']:.5f}  zeta = "
               f"{r.estimates['damping_ratio']:.5f}+-{r.std_errors['damping_ratio']:.5f}")
     # SciPy on the same compiled residuals
-    from gearjax.dynamics.periodic import coefficients_jit, fold_law, make_grid
+    from gearjax.dynamics.periodic import coefficients_jit, fold_law
+    from gearjax.dynamics.substeps import make_grid
     from gearjax.fit_runup import _RunupProblem
 
     omega, row = np.unique(ru.speed_rpm, return_inverse=True)

@@ -240,7 +240,7 @@ def _hunting(model, op, errors, n):
 def _linear(args, model, op, n):
     from ..dynamics import march, pair_forces, periodic_response
     from ..dynamics.efficiency import mesh_power_loss
-    from ..dynamics.periodic import make_grid
+    from ..dynamics.substeps import make_grid
 
     grid = make_grid(model, op.speed, n, None, op.mu, op.zeta)  # one grid for both solves
     periodic = periodic_response(model, op, n, grid=grid)

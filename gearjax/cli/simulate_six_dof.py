@@ -18,10 +18,9 @@ def six_dof_point(args, model, bearings, op, n):
         FORCES,
         SixDOFModel,
         make_grid,
-        march_6dof,
-        march_histories,
         periodic_response_6dof,
     )
+    from ..dynamics.six_dof_march import march_6dof, march_histories
 
     m6 = SixDOFModel(model, bearings)
     grid = make_grid(m6, op.speed, n, None, op.mu, op.zeta)

@@ -34,7 +34,7 @@ def resolve_contact(args) -> None:
 
 
 def bearings_for(args, pair_file, many: bool = False):
-    """The :class:`~gearjax.dynamics.six_dof.Bearings` for ``--dof 6`` (None for one DOF).
+    """The :class:`~gearjax.dynamics.bearings.Bearings` for ``--dof 6`` (None for one DOF).
 
     ``--bearing-stiffness`` may be a comma list where ``many`` (the sweep): with more than one
     value the result is a list of ``(stiffness, Bearings)`` cases in increasing stiffness."""

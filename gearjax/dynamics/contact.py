@@ -140,7 +140,7 @@ class NonlinearModel(eqx.Module):
         With a friction law that depends on the operating point (:attr:`has_law`), ``sigma_j``
         becomes the law's ``mu_j sigma_j`` at the scalar ``speed`` (rad/s) and ``torque``
         (N m); without them the blocks keep ``sigma_j``, a placeholder that
-        :func:`~gearjax.dynamics.switching.at_operating_point` replaces before any solver
+        :func:`~gearjax.dynamics.switching_grid.at_operating_point` replaces before any solver
         uses it (a grid's coefficients are built once, the law at each point). A back-side
         pair's law is evaluated at its own position ``s'_j`` and the static load share
         ``k'_j / sum k'`` of the mirrored drive pairs, that is, the Hertz pressure it would

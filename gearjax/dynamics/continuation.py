@@ -26,13 +26,8 @@ from ..stored import stored_jit
 from .contact import Contact, NonlinearModel, params
 from .model import DTEModel, Operating
 from .shooting import STABLE_TOL, _multipliers
-from .switching import (
-    compiled_coefficients,
-    compiled_cycle,
-    cycle_map,
-    make_switching_grid,
-    substeps_for,
-)
+from .switching import compiled_cycle, cycle_map
+from .switching_grid import compiled_coefficients, make_switching_grid, substeps_for
 
 _NEWTON_STEPS = 8
 _TOL = 1e-10

@@ -184,7 +184,8 @@ def mesh_power_loss(model: DTEModel, op: Operating, samples_per_cycle: int = 256
     """``(mean mesh friction power loss (W), mesh efficiency)`` of the linear periodic steady
     state at one operating point (the module docstring gives the method and its accuracy);
     ``grid``: the phase grid a caller already built for this point."""
-    from .periodic import coefficients_jit, make_grid
+    from .periodic import coefficients_jit
+    from .substeps import make_grid
 
     if grid is None:
         grid = make_grid(model, op.speed, samples_per_cycle, substeps, op.mu, op.zeta)

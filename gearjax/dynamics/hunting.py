@@ -48,18 +48,16 @@ from jaxtyping import Array, Float
 from ..errors import GearInputError, SolverError, UnstableError
 from ..geometry import GearPair
 from ..stored import stored_jit
+from .magnus import cycle_map, multipliers_2x2, substep_maps
 from .model import DTEModel, Operating, check_operating, require_coulomb
 from .periodic import (
     _STABLE_TOL,
     CycleCoefficients,
     coefficients_jit,
-    cycle_map,
     gauss_coefficients,
-    make_grid,
-    multipliers_2x2,
     slot_terms_at_gauss_points,
-    substep_maps,
 )
+from .substeps import make_grid
 
 
 def hunting_period(pair: GearPair) -> int:

@@ -18,12 +18,8 @@ from .contact import Contact, NonlinearModel, mesh_force, params
 from .model import DTEModel, Operating, check_operating
 from .periodic import UnstableError, periodic_response
 from .shooting import find_orbit, shoot
-from .switching import (
-    compiled_coefficients,
-    compiled_cycle,
-    make_switching_grid,
-    substeps_for,
-)
+from .switching import compiled_cycle
+from .switching_grid import compiled_coefficients, make_switching_grid, substeps_for
 
 
 class NonlinearResponse(eqx.Module):

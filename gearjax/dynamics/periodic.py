@@ -6,12 +6,11 @@ The DTE equation is linear with coefficients periodic in ``tau``, so one cycle m
 with any ``|lambda| > 1`` is parametrically unstable (no steady state exists).
 
 The cycle map is built from substeps of the shared :class:`~gearjax.dynamics.grid.PhaseGrid`
-with the fourth-order Magnus integrator (two Gauss points per substep, exact for constant
-coefficients), the exponential of each 3x3 augmented Magnus matrix by a degree-8 Taylor
-polynomial. Substeps are chosen so that ``r h <= 0.05`` (``r`` = 2 pi natural over mesh
-frequency), which keeps the global error far below 1e-6 of the response; the coefficients at the
-Gauss points are computed once per stiffness model and shared by every speed, friction and
-damping value.
+(their count from :mod:`~gearjax.dynamics.substeps`: ``h |lambda|_max <= 0.05``, which keeps
+the global error far below 1e-6 of the response) with the fourth-order Magnus integrator
+(:mod:`~gearjax.dynamics.magnus`: two Gauss points per substep, exact for constant
+coefficients). The coefficients at the Gauss points are computed once per stiffness model and
+shared by every speed, friction and damping value.
 """
 
 from __future__ import annotations
@@ -25,10 +24,10 @@ import numpy as np
 from jaxtyping import Array, Bool, Complex, Float
 
 from .. import chebyshev, xnp
-from ..errors import GearInputError, SolverError, UnstableError
+from ..errors import SolverError, UnstableError
 from ..stored import stored_jit
-from .grid import PhaseGrid, build_grid, min_substeps
-from .linear_cycle import substeps_for_rate
+from .grid import PhaseGrid
+from .magnus import matmul_aff, multipliers_2x2, substep_maps
 from .model import (
     DTEModel,
     Operating,
@@ -37,11 +36,8 @@ from .model import (
     friction_sums,
     slot_sums,
 )
+from .substeps import make_grid
 
-RH_MAX = 0.05
-"""Largest ``r h`` (substep times frequency ratio) the automatic substep count allows."""
-
-_TAYLOR_DEGREE = 8
 _STABLE_TOL = 1e-9  # |lambda| above 1 + this is unstable (zeta = 0 gives |lambda| = 1)
 
 
@@ -147,100 +143,6 @@ class SteadyState(eqx.Module):
     det_expected: Float[Array, ...]
 
 
-def _matmul_aff(a, b):
-    """Product of two augmented 3x3 matrices ``[[m11 m12 m13], [m21 m22 m23], [0 0 1]]``.
-
-    Each is a tuple of six arrays ``(m11, m12, m13, m21, m22, m23)``; the last row of ``a`` may
-    also be zero (a Magnus matrix): then the ``a13, a23`` terms are the forcing column.
-    """
-    a11, a12, a13, a21, a22, a23 = a
-    b11, b12, b13, b21, b22, b23 = b
-    return (a11 * b11 + a12 * b21, a11 * b12 + a12 * b22, a11 * b13 + a12 * b23 + a13,
-            a21 * b11 + a22 * b21, a21 * b12 + a22 * b22, a21 * b13 + a22 * b23 + a23)
-
-
-def _expm_taylor(omega, loop: bool = False):
-    """``exp`` of an augmented Magnus matrix ``[[A, w], [0, 0]]`` (``A`` 2x2) by its Taylor
-    polynomial of degree :data:`_TAYLOR_DEGREE` (``loop``: its terms summed in a
-    ``fori_loop``, not unrolled).
-
-    By Cayley-Hamilton, ``A^2 = t A - d I`` (``t``, ``d`` the trace and determinant), so
-    ``A^k = p_k A + q_k I`` with ``p_(k+1) = t p_k + q_k``, ``q_(k+1) = -d p_k``: the polynomial
-    is ``c0 I + c1 A`` and the forcing column ``(d0 I + d1 A) w`` with four scalar sums, about
-    a third of the arithmetic of Horner's rule on the 3x3 matrix (the same polynomial)."""
-    a11, a12, a13, a21, a22, a23 = omega
-    t, d = a11 + a22, a11 * a22 - a12 * a21
-    one, zero = jnp.ones_like(t), jnp.zeros_like(t)
-
-    def step(k, last, state):  # add A^k / k! to exp, A^k / (k + 1)! to phi_1; then A^(k+1)
-        p, q, c0, c1, d0, d1, inv = state  # A^k = p A + q I, inv = 1 / k!
-        inv_next = inv / (k + 1)
-        w = jnp.where(last, 0.0, inv_next)  # phi_1's terms end at A^(degree - 1)
-        return (t * p + q, -d * p, c0 + q * inv, c1 + p * inv, d0 + q * w, d1 + p * w,
-                inv_next)
-
-    if loop:  # A^1; exp's and phi_1's I; 1 / 1!
-        state = jax.lax.fori_loop(1, _TAYLOR_DEGREE + 1, lambda k, s: step(
-            k.astype(one.dtype), k == _TAYLOR_DEGREE, s), (one, zero, one, zero, one, zero, one))
-    else:  # (the factorials as constants)
-        state = (one, zero, one, zero, one, zero, 1.0)
-        for k in range(1, _TAYLOR_DEGREE + 1):
-            state = step(float(k), k == _TAYLOR_DEGREE, state)
-    _, _, c0, c1, d0, d1, _ = state
-    return (c0 + c1 * a11, c1 * a12, d0 * a13 + d1 * (a11 * a13 + a12 * a23),
-            c1 * a21, c0 + c1 * a22, d0 * a23 + d1 * (a21 * a13 + a22 * a23))
-
-
-def _magnus_step(h, c1, c2):
-    """Augmented fourth-order Magnus matrix of one substep from the Gauss-point coefficients.
-
-    ``c = (alpha, gamma, phi)`` with ``A = [[0, 1, 0], [alpha, gamma, phi], [0, 0, 0]]``.
-    """
-    a1, g1, f1 = c1
-    a2, g2, f2 = c2
-    k = math.sqrt(3) / 12 * h**2
-    half = 0.5 * h
-    return (k * (a1 - a2), h + k * (g1 - g2), k * (f1 - f2),
-            half * (a1 + a2) + k * (g2 * a1 - g1 * a2), half * (g1 + g2) + k * (a2 - a1),
-            half * (f1 + f2) + k * (g2 * f1 - g1 * f2))
-
-
-def substep_maps(h, c1, c2, loop: bool = False):
-    """The affine map of every substep (six arrays of shape (M, q)).
-
-    Args:
-        h: substep widths (M, q); c1, c2: :func:`equation_coefficients` at the two Gauss
-            points of every substep.
-        loop: the Taylor polynomial's terms summed in a loop, not unrolled (the same
-            arithmetic in a smaller program: for a step taken inside a rarely taken branch,
-            where compiling it costs more than running it).
-    """
-    return _expm_taylor(_magnus_step(h, c1, c2), loop)
-
-
-def cycle_map(steps):
-    """Affine maps from phase 0 to each output phase ``(k+1)/M`` (six arrays of shape (M,))
-    from the :func:`substep_maps` ``steps`` (six (M, q) arrays). Steps with trailing axes (a
-    batch of points, ``(M, q, *b)``) give maps with the same trailing axes."""
-
-    def interval(carry, step_row):
-        carry, _ = jax.lax.scan(lambda p, e: (_matmul_aff(e, p), None), carry, step_row)
-        return carry, carry
-
-    one = jnp.ones_like(steps[0][0, 0])
-    zero = jnp.zeros_like(one)
-    _, maps = jax.lax.scan(interval, (one, zero, zero, zero, one, zero), steps)
-    return maps
-
-
-def multipliers_2x2(f11, f12, f21, f22):
-    """Eigenvalues (complex, stacked) of the 2x2 one-cycle map ``[[f11, f12], [f21, f22]]``:
-    the Floquet multipliers."""
-    half_tr = 0.5 * (f11 + f22)
-    disc = jnp.sqrt((half_tr**2 - (f11 * f22 - f12 * f21)).astype(complex))
-    return jnp.stack([half_tr + disc, half_tr - disc])
-
-
 def _steady_from_maps(maps, damping_integral):
     p11, p12, p13, p21, p22, p23 = maps
     f11, f12, f13, f21, f22, f23 = (m[-1] for m in maps)  # the full-cycle map Phi, c
@@ -257,91 +159,6 @@ def _steady_from_maps(maps, damping_integral):
     stable = jnp.max(jnp.abs(lam), axis=0) <= 1 + _STABLE_TOL  # False for NaN: see solver_failed
     return SteadyState(xi=xi, dxi=dxi, multipliers=lam, stable=stable, det_phi=det_phi,
                        det_expected=jnp.exp(-damping_integral))
-
-
-MAX_SUBSTEPS_PER_CYCLE = 2**21
-"""Most substeps in one mesh cycle (samples x substeps per sample): about 2 million, a few
-hundred MB of coefficients. Slower speeds or stiffer meshes than that are refused."""
-
-
-def eigen_rate(model: DTEModel, speeds, mu=0.0, zeta=0.0) -> float:
-    """A bound on ``max |lambda|`` of the coefficient matrix ``[[0, 1], [alpha, gamma]]`` over
-    the cycle (per mesh cycle), at the slowest speed and the largest mu and zeta given.
-
-    ``|lambda| <= |gamma| + sqrt(|alpha|)`` with ``|alpha| = r^2 |b|``, ``|gamma| = 2 zeta r
-    |a|`` and ``|b|, |a| <= max(b0 + mu |b1|)``: stiffness, friction and damping all count, so
-    an overdamped point gets the substeps its fast decay needs.
-    """
-    slowest = float(np.min(np.asarray(speeds)))
-    r = float(model.frequency_ratio(slowest))
-    # 256 phases of the (periodic) cycle: the shape of the CLI's default output samples, so
-    # that one compiled mesh-terms program serves both
-    t = model.slot_terms(jnp.arange(256) / 256)
-    b0 = np.asarray(t["kappa"]).sum(-1)
-    b1 = np.abs(np.asarray(t["sigma_beta"] * t["kappa"]).sum(-1))
-    mu_max = float(np.max(np.asarray(mu)))
-    if not model.friction.is_constant:  # mu scales the law, bounded by its largest value
-        mu_max *= float(model.friction.bound)
-    zeta_max = float(np.max(np.asarray(zeta)))
-    b = float(np.max(b0 + mu_max * b1))
-    return r * (math.sqrt(b) + 2.0 * zeta_max * b)
-
-
-def check_substeps(model, speeds, samples_per_cycle: int, substeps: int) -> None:
-    """Refuse a phase grid too fine to allocate, naming the speed that would fit."""
-    total = samples_per_cycle * substeps
-    if total <= MAX_SUBSTEPS_PER_CYCLE:
-        return
-    slowest_rpm = float(np.min(np.asarray(speeds))) * 30 / math.pi
-    ratio = float(model.natural_frequency()) / float(model.pair.mesh_frequency(
-        float(np.min(np.asarray(speeds)))) * 2 * math.pi)
-    raise GearInputError(
-        "speed", f"{slowest_rpm:.6g}",
-        f"(rpm) needs {total:,} substeps per mesh cycle (the natural frequency is "
-        f"{ratio:.4g} times the mesh frequency there), and at most "
-        f"{MAX_SUBSTEPS_PER_CYCLE:,} are allowed: use speeds from about "
-        f"{slowest_rpm * total / MAX_SUBSTEPS_PER_CYCLE:.4g} rpm up, or fewer samples per cycle")
-
-
-def auto_substeps(model: DTEModel, speeds, samples_per_cycle: int, mu=0.0, zeta=0.0) -> int:
-    """Substeps per output interval for ``h |lambda|_max <= RH_MAX`` (:func:`eigen_rate`) at
-    the slowest of ``speeds``."""
-    need = int(substeps_by_speed(model, np.min(np.asarray(speeds)), samples_per_cycle, mu,
-                                 zeta)[0])
-    check_substeps(model, speeds, samples_per_cycle, need)
-    return need
-
-
-def substeps_by_speed(model: DTEModel, speeds, samples_per_cycle: int, mu=0.0, zeta=0.0):
-    """:func:`auto_substeps` of each speed alone (an integer array like ``speeds``): the rate
-    :func:`eigen_rate` bounds is ``r`` times a factor of the cycle, and ``r`` falls as
-    ``1 / speed``."""
-    check_samples_per_cycle(samples_per_cycle)
-    speeds = np.atleast_1d(np.asarray(speeds, dtype=float))
-    slowest = float(np.min(speeds))
-    rate = eigen_rate(model, slowest, mu, zeta) * slowest / speeds
-    floor = max(2, min_substeps(model.jump_phases(), samples_per_cycle))
-    need = np.array([substeps_for_rate(float(r), samples_per_cycle, floor, RH_MAX)
-                     for r in rate])
-    return need * model.friction.substep_factor  # a law that is not smooth on its pieces
-
-
-def check_samples_per_cycle(samples_per_cycle) -> None:
-    """Refuse a number of output samples per cycle that is not an integer >= 8."""
-    if isinstance(samples_per_cycle, bool) or not isinstance(samples_per_cycle, int) or \
-            samples_per_cycle < 8:
-        raise GearInputError("samples_per_cycle", samples_per_cycle, "must be an integer >= 8")
-
-
-def make_grid(model: DTEModel, speeds, samples_per_cycle: int = 256,
-              substeps: int | None = None, mu=0.0, zeta=0.0) -> PhaseGrid:
-    """The phase grid for ``model`` at the given (concrete) speeds, friction coefficients and
-    damping ratios (the largest of each sets the substeps)."""
-    check_samples_per_cycle(samples_per_cycle)
-    if substeps is None:
-        substeps = auto_substeps(model, speeds, samples_per_cycle, mu, zeta)
-    check_substeps(model, speeds, samples_per_cycle, substeps)
-    return build_grid(model.jump_phases(), samples_per_cycle, substeps)
 
 
 def _operating_batch(op: Operating) -> tuple[int, ...]:
@@ -429,7 +246,7 @@ def steady_points_last(model: DTEModel, op: Operating, coef: CycleCoefficients
     def interval(carry, row):
         p, damping = carry
         _, steps, d = interval_maps(model, op, row)
-        p, _ = jax.lax.scan(lambda p, e: (_matmul_aff(e, p), None), p, steps)
+        p, _ = jax.lax.scan(lambda p, e: (matmul_aff(e, p), None), p, steps)
         return (p, damping + d), p
 
     one, zero = jnp.ones(batch), jnp.zeros(batch)

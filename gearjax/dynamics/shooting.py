@@ -23,15 +23,8 @@ import jax.numpy as jnp
 from jaxtyping import Array
 
 from .contact import NonlinearModel, Params
-from .switching import (
-    CycleStats,
-    Pass,
-    SwitchingCoefficients,
-    advance,
-    cycle,
-    cycle_map,
-    prepare,
-)
+from .switching import CycleStats, Pass, advance, cycle, cycle_map, prepare
+from .switching_grid import SwitchingCoefficients
 
 MAX_PERIOD = 8
 POINCARE = 2 * MAX_PERIOD  # Poincare samples kept after the transient

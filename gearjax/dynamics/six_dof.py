@@ -44,10 +44,11 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
-from jaxtyping import Array, Float
+from jaxtyping import Array
 
 from ..errors import GearInputError, SolverError, UnstableError
 from ..stored import stored_jit
+from .bearings import Bearings
 from .efficiency import friction_power
 from .grid import PhaseGrid, build_grid
 from .linear_cycle import (
@@ -57,14 +58,9 @@ from .linear_cycle import (
     steady_from_maps,
     substeps_for_rate,
 )
-from .march import MarchResult
 from .model import DTEModel, Operating, check_operating, friction_signs
-from .periodic import (
-    at_gauss_points,
-    check_samples_per_cycle,
-    check_substeps,
-    slot_terms_at_gauss_points,
-)
+from .periodic import at_gauss_points, slot_terms_at_gauss_points
+from .substeps import check_samples_per_cycle, check_substeps
 
 N_STATES = 10
 FORCES = ("mesh_force", "friction_force", "pinion_bearing_loa", "pinion_bearing_oloa",
@@ -77,64 +73,6 @@ RH_MAX = 0.15
 the NASA-ART steady state at 1000 rpm (max|lambda| = 144 per cycle, 4 substeps per sample)
 differs from a 64-substep solution by 3e-8 of the peak-to-peak DTE and 3e-9 of the bearing
 forces' (``experiments/benchmarks/bench_six_dof.py`` reruns the check)."""
-
-
-class Bearings(eqx.Module):
-    """Masses and bearing supports of pinion (index 0) and gear (index 1), SI units.
-
-    Attributes:
-        mass: ``m_1, m_2`` (kg). stiffness_loa / stiffness_oloa: ``k_y, k_x`` (N/m).
-        damping_loa / damping_oloa: ``c_y, c_x`` (N s/m).
-    """
-
-    mass: Float[Array, " 2"]
-    stiffness_loa: Float[Array, " 2"]
-    stiffness_oloa: Float[Array, " 2"]
-    damping_loa: Float[Array, " 2"]
-    damping_oloa: Float[Array, " 2"]
-
-    def natural_frequencies(self) -> Array:
-        """Uncoupled bearing frequencies ``sqrt(k / m)`` (Hz): rows LOA, OLOA; columns
-        pinion, gear."""
-        return jnp.sqrt(jnp.stack([self.stiffness_loa, self.stiffness_oloa]) / self.mass) / (
-            2 * jnp.pi)
-
-
-def make_bearings(mass, stiffness_loa, stiffness_oloa=None, damping_ratio=None,
-                  damping_loa=None, damping_oloa=None) -> Bearings:
-    """Bearings from per-gear values (pairs ``(pinion, gear)`` or one value for both).
-
-    A stiffness of ``inf`` is a rigid support (that translation is held at zero). Damping is
-    either ``damping_ratio`` (``c = 2 zeta_b sqrt(k m)`` per direction) or explicit
-    ``damping_loa`` / ``damping_oloa`` (N s/m); with neither, the bearings are undamped.
-    """
-    def pair(name, value, allow_zero=False, allow_inf=False):
-        arr = np.broadcast_to(np.asarray(value, dtype=float), (2,)).copy()
-        for i, label in enumerate(("pinion", "gear")):
-            v = arr[i]
-            ok = (np.isfinite(v) or (allow_inf and v == np.inf)) and (
-                v >= 0 if allow_zero else v > 0)
-            if not ok:
-                raise GearInputError(f"{label}.{name}", v, ("must be > 0 (inf: rigid)" if
-                                     allow_inf else "must be finite and " +
-                                     (">= 0" if allow_zero else "greater than zero")))
-        return arr
-
-    m = pair("mass", mass)
-    ky = pair("bearing_stiffness_loa", stiffness_loa, allow_inf=True)
-    kx = pair("bearing_stiffness_oloa", ky if stiffness_oloa is None else stiffness_oloa,
-              allow_inf=True)
-    if damping_ratio is not None and (damping_loa is not None or damping_oloa is not None):
-        raise GearInputError("bearing_damping_ratio", damping_ratio,
-                             "give either a damping ratio or explicit bearing damping, not both")
-    if damping_ratio is not None:
-        zb = pair("bearing_damping_ratio", damping_ratio, allow_zero=True)
-        with np.errstate(invalid="ignore"):
-            cy, cx = (np.where(np.isfinite(k), 2 * zb * np.sqrt(k * m), 0.0) for k in (ky, kx))
-    else:
-        cy = pair("bearing_damping_loa", 0.0 if damping_loa is None else damping_loa, True)
-        cx = pair("bearing_damping_oloa", cy if damping_oloa is None else damping_oloa, True)
-    return Bearings(*(jnp.asarray(a) for a in (m, ky, kx, cy, cx)))
 
 
 class SixDOFModel(eqx.Module):
@@ -446,109 +384,3 @@ def periodic_response_6dof(model: SixDOFModel, op: Operating, samples_per_cycle:
     return SixDOFResponse(phase=phase, time=phase * model.pair.mesh_period(op.speed),
                           histories=hist, multipliers=lam, stable=bool(stable),
                           det_phi=ss.det_phi, det_expected=ss.det_expected)
-
-
-# --- time marching (a check of the cycle map, in physical coordinates) ----------------------
-
-def six_dof_field(model: SixDOFModel):
-    """Vector field of the twelve physical states ``(theta_1, theta_2, y_1, y_2, x_1, x_2)``
-    and their rates, in seconds: the free-body equations of the module docstring as written,
-    rotations included (no reduction to ``delta_t``)."""
-    pair, b = model.pair, model.bearings
-    rb1, rb2 = pair.base_radii
-    j1, j2 = pair.pinion.inertia, pair.gear.inertia
-    m1, m2 = b.mass
-
-    def field(t, y, args):
-        tc, torque, mu, zeta, speed = args
-        terms = model.mesh.slot_terms(t / tc)
-        k, s, e, de = terms["k"], terms["s"], terms["e"], terms["de"]
-        sigma = friction_signs(model.mesh, terms, speed, torque)  # mu_j sigma_j of the law
-        c = 2 * zeta * jnp.sqrt(pair.effective_mass / model.mesh.mean_stiffness) * k
-        th1, th2, y1, y2, x1, x2 = y[:6]
-        w1, w2, v1, v2, u1, u2 = y[6:]
-        delta = rb1 * th1 - rb2 * th2 + y1 - y2
-        rate = rb1 * w1 - rb2 * w2 + v1 - v2
-        n = k * (delta - e) + c * (rate - de / tc)
-        fr = mu * jnp.sum(sigma * n)
-        x_1, x_2 = pair.moment_arms(s)
-        acc = jnp.stack([
-            (torque - rb1 * n.sum() + mu * jnp.sum(sigma * n * x_1)) / j1,
-            (-torque * rb2 / rb1 + rb2 * n.sum() - mu * jnp.sum(sigma * n * x_2)) / j2,
-            (-n.sum() - b.stiffness_loa[0] * y1 - b.damping_loa[0] * v1) / m1,
-            (n.sum() - b.stiffness_loa[1] * y2 - b.damping_loa[1] * v2) / m2,
-            (fr - b.stiffness_oloa[0] * x1 - b.damping_oloa[0] * u1) / m1,
-            (-fr - b.stiffness_oloa[1] * x2 - b.damping_oloa[1] * u2) / m2,
-        ])
-        return jnp.concatenate([y[6:], acc])
-
-    return field
-
-
-def march_6dof(model: SixDOFModel, op: Operating, cycles: int = 80, samples_per_cycle: int = 256,
-               *, rtol: float = 1e-10, max_steps: int = 4_000_000) -> tuple[MarchResult, Array]:
-    """March the twelve physical states from rest at the static mesh deflection (diffrax
-    Dopri8, every stiffness jump and the pitch point a step edge). Returns the DTE record and
-    the states at the samples (``(cycles * M + 1, 12)``)."""
-    import diffrax
-
-    check_operating(op, model.mesh)
-    b = model.bearings
-    if not np.all(np.isfinite(np.concatenate([np.asarray(b.stiffness_loa),
-                                              np.asarray(b.stiffness_oloa)]))):
-        raise GearInputError("bearing_stiffness", "inf", "marching needs finite bearing "
-                             "stiffnesses (a rigid support has no equation to march)")
-    pair = model.pair
-    tc = pair.mesh_period(op.speed)
-    t0 = model.mesh.slot_terms(jnp.asarray(0.0))
-    delta0 = pair.transmitted_load(op.torque) / jnp.sum(t0["k"])
-    y0 = jnp.zeros(12).at[0].set(delta0 / pair.base_radii[0])
-    jumps = np.array(model.mesh.jump_phases())
-    jump_ts = np.sort(np.concatenate([k + jumps for k in range(cycles + 1)]))
-    jump_ts = jump_ts[(jump_ts > 0) & (jump_ts < cycles)] * float(tc)
-    ts = np.arange(cycles * samples_per_cycle + 1) / samples_per_cycle * float(tc)
-    scale = float(delta0)
-    controller = diffrax.ClipStepSizeController(
-        diffrax.PIDController(rtol=rtol, atol=rtol * 1e-2 * scale / float(pair.base_radii[0]),
-                              pcoeff=0.4, icoeff=0.3), jump_ts=jnp.asarray(jump_ts))
-    sol = _march(model, y0, (tc, op.torque, op.mu, op.zeta, op.speed), jnp.asarray(ts),
-                 controller, max_steps)
-    if not bool(sol.result == diffrax.RESULTS.successful):
-        raise SolverError(f"six-DOF marching failed: {diffrax.RESULTS[sol.result]}")
-    rb1, rb2 = pair.base_radii
-    y = sol.ys
-    dte = rb1 * y[:, 0] - rb2 * y[:, 1] + y[:, 2] - y[:, 3]
-    rate = rb1 * y[:, 6] - rb2 * y[:, 7] + y[:, 8] - y[:, 9]
-    return MarchResult(time=jnp.asarray(ts), phase=jnp.asarray(ts) / tc, dte=dte,
-                       dte_rate=rate, num_steps=sol.stats["num_steps"]), y
-
-
-@eqx.filter_jit
-def _march(model, y0, args, ts, controller, max_steps):
-    import diffrax
-
-    return diffrax.diffeqsolve(
-        diffrax.ODETerm(six_dof_field(model)), diffrax.Dopri8(), t0=0.0, t1=ts[-1],
-        dt0=ts[1] * 1e-2, y0=y0, args=args, saveat=diffrax.SaveAt(ts=ts),
-        stepsize_controller=controller, max_steps=max_steps, throw=False)
-
-
-def march_histories(model: SixDOFModel, op: Operating, phase, y) -> dict[str, Array]:
-    """The histories of :func:`responses` from marched physical states ``y`` (``(T, 12)``, the
-    order of :func:`six_dof_field`) at mesh phases ``phase``."""
-    from .post import pair_forces
-
-    b = model.bearings
-    rb1, rb2 = model.pair.base_radii
-    delta = rb1 * y[:, 0] - rb2 * y[:, 1] + y[:, 2] - y[:, 3]
-    rate = rb1 * y[:, 6] - rb2 * y[:, 7] + y[:, 8] - y[:, 9]
-    forces = pair_forces(model.mesh, op, jnp.mod(jnp.asarray(phase), 1.0), delta, rate)
-    k = jnp.concatenate([b.stiffness_loa, b.stiffness_oloa])
-    cb = jnp.concatenate([b.damping_loa, b.damping_oloa])
-    bearing = -(k * y[:, 2:6] + cb * y[:, 8:12])
-    return {"dte_m": delta, "dte_rate_m_per_s": rate, "torsional_te_m": delta - y[:, 2] + y[:, 3],
-            "mesh_force_n": forces["normal"].sum(-1),
-            "friction_force_n": forces["friction"].sum(-1),
-            "pinion_bearing_loa_n": bearing[:, 0], "gear_bearing_loa_n": bearing[:, 1],
-            "pinion_bearing_oloa_n": bearing[:, 2], "gear_bearing_oloa_n": bearing[:, 3],
-            "normal_load_n": forces["normal"]}

@@ -15,7 +15,8 @@ makes that a grazing double crossing within 1/125 of a natural period) is counte
 ``unresolved``, and results with ``unresolved > 0`` are flagged by the callers.
 
 The coefficients at arbitrary phases (the split points) come from Chebyshev interpolants of
-the per-slot terms on every smooth piece, as in the linear ``cycle_coefficients``.
+the per-slot terms on every smooth piece, as in the linear ``cycle_coefficients``
+(:mod:`~gearjax.dynamics.switching_grid`).
 
 Most of a cycle has no switch, so a pass does not visit every substep. The substep maps of the
 two regions that fill almost all of a cycle (every active pair in drive contact; free flight,
@@ -39,140 +40,21 @@ import math
 import equinox as eqx
 import jax
 import jax.numpy as jnp
-import numpy as np
 from jaxtyping import Array
 
-from .. import chebyshev
 from ..stored import stored_jit
 from .contact import (
     NonlinearModel,
     Params,
     drive_coefficients,
-    drive_sums,
     region_coefficients,
     sides,
     switches,
 )
-from .grid import PhaseGrid, build_grid, min_substeps
-from .linear_cycle import substeps_for_rate
-from .periodic import RH_MAX, _matmul_aff, check_substeps, substep_maps
+from .magnus import matmul_aff, substep_maps
+from .switching_grid import SwitchingCoefficients, at_operating_point, clenshaw_terms
 
 _GAUSS = 0.5 - math.sqrt(3) / 6
-_DEGREE = 16
-
-
-class SwitchingCoefficients(eqx.Module):
-    """Per-slot terms of a nonlinear model on its phase grid (shared by every speed).
-
-    ``gauss`` (M, q, 2, T) at the two Gauss points of each substep, ``start``/``end`` (M, q, T)
-    at its edges, ``cheb`` (P, degree + 1, T) Chebyshev coefficients on each smooth piece,
-    ``piece`` (M, q) the piece of each substep and ``lo``/``hi`` (P,) the pieces' edges.
-
-    What does not depend on the operating point is formed here once, not in every
-    :func:`prepare`: ``drive`` (M, q, 2, 6), the slot sums of drive contact
-    (:func:`~gearjax.dynamics.contact.drive_sums`) at the Gauss points; ``active`` (M, n),
-    the slots with stiffness in each output interval, and ``smooth`` (M,), whether the interval
-    has no jump inside (then a pass may take it in one step: the module docstring).
-    """
-
-    grid: PhaseGrid
-    gauss: Array
-    start: Array
-    end: Array
-    cheb: Array
-    piece: Array
-    lo: Array
-    hi: Array
-    drive: Array
-    active: Array
-    smooth: Array
-    at_point: bool = eqx.field(static=True, default=False)
-    """True once a friction law has been evaluated at one operating point
-    (:func:`at_operating_point`)."""
-
-
-def substeps_for(model: NonlinearModel, speeds, zetas, samples_per_cycle: int) -> int:
-    """Substeps per output interval for ``h |lambda|_max <= RH_MAX`` at the slowest speed.
-
-    ``|lambda|_max <= r (sqrt(b_max) + 2 zeta b_max)`` bounds the eigenvalues of the
-    coefficient matrix (stiffness and damping), ``b_max`` the largest total stiffness over
-    the mean (friction factor included up to mu = 1).
-    """
-    lin = model.linear
-    r = float(lin.frequency_ratio(float(np.min(np.asarray(speeds)))))
-    from ..stiffness import evaluate_chunked
-
-    # one period in one compiled call of evaluate_chunked's size, which the study's stiffness
-    # figure also uses
-    tau = np.arange(256) / 256
-    b_max = 2.0 * float(np.max(evaluate_chunked(lin.stiffness, tau).sum(-1))
-                        / float(lin.mean_stiffness))
-    zeta = float(np.max(np.asarray(zetas)))
-    rate = r * (math.sqrt(b_max) + 2 * zeta * b_max)
-    need = substeps_for_rate(rate, samples_per_cycle,
-                             max(2, min_substeps(model.jump_phases(), samples_per_cycle)), RH_MAX)
-    need *= lin.friction.substep_factor  # a law that is not smooth on its pieces
-    check_substeps(lin, speeds, samples_per_cycle, need)
-    return need
-
-
-def make_switching_grid(model: NonlinearModel, samples_per_cycle: int, substeps: int):
-    return build_grid(model.jump_phases(), samples_per_cycle, substeps)
-
-
-def switching_coefficients(model: NonlinearModel, grid: PhaseGrid, degree: int = _DEGREE,
-                           speed=None, torque=None) -> SwitchingCoefficients:
-    """Interpolate the per-slot terms on every smooth piece; evaluate them on the grid (with
-    a friction law, at the operating point's ``speed`` and ``torque``:
-    :func:`at_operating_point`)."""
-    pieces = jnp.asarray(grid.pieces)
-    lo, hi = pieces[:-1], pieces[1:]
-    data = model.slot_data(jnp.asarray(chebyshev.nodes(grid.pieces, degree)), speed,
-                           torque)  # (P, n, T)
-    cheb = chebyshev.coefficients(data, degree).swapaxes(1, 2)  # (P, T, K)
-    piece = jnp.asarray(grid.piece_index)[0]  # (M, q): piece of each substep's first point
-    start = jnp.asarray(grid.start)
-    end = start + jnp.asarray(grid.h)
-    gauss = jnp.moveaxis(jnp.asarray(grid.gauss), 0, -1)  # (M, q, 2)
-
-    def at(tau, idx):
-        return _clenshaw(cheb[idx], (2 * tau - (lo + hi)[idx]) / (hi - lo)[idx])
-
-    g = jnp.stack([at(gauss[..., 0], piece), at(gauss[..., 1], piece)], axis=2)
-    start, end = at(start, piece), at(end, piece)
-    n = model.n_slots
-    active = (g[..., 0, :n] > 0) | (g[..., 1, :n] > 0)  # (M, q, n)
-    same = jnp.all(active == active[:, :1], axis=(1, 2))
-    scale = jnp.max(jnp.abs(start), axis=(0, 1)) + jnp.finfo(start.dtype).tiny
-    jump = jnp.abs(end[:, :-1] - start[:, 1:]) / scale  # (M, q - 1, T)
-    smooth = same & (jnp.max(jump, axis=(1, 2), initial=0.0) <= 1e-9)
-    return SwitchingCoefficients(grid=grid, gauss=g, start=start, end=end,
-                                 cheb=cheb, piece=piece, lo=lo, hi=hi,
-                                 drive=drive_sums(g, n), active=active[:, 0], smooth=smooth,
-                                 at_point=model.has_law and speed is not None
-                                 and torque is not None)
-
-
-def _clenshaw(c, x, loop: bool = False):
-    """``sum_k c[..., :, k] T_k(x)`` for coefficients ``c`` (..., T, K) and points ``x`` (...)."""
-    return chebyshev.clenshaw(c, jnp.asarray(x)[..., None], loop)
-
-
-compiled_coefficients = stored_jit(switching_coefficients,
-                                   label="the nonlinear mesh's cycle coefficients")
-
-
-def at_operating_point(model: NonlinearModel, coef: SwitchingCoefficients,
-                       p: Params) -> SwitchingCoefficients:
-    """``coef`` with a friction law's ``mu_j`` at the operating point of ``p`` (the law is
-    evaluated at the Chebyshev nodes, as the stiffness is, and interpolated on the same
-    pieces); ``coef`` itself where the friction does not depend on the operating point or
-    ``coef`` is already at its point. :func:`cycle` calls it, so every solver carries the
-    law; the solvers that run many cycles at one point call it once first."""
-    if not model.has_law or coef.at_point:
-        return coef
-    return switching_coefficients(model, coef.grid, coef.cheb.shape[-1] - 1, p.speed,
-                                  p.torque)
 
 
 def _apply(m, x):
@@ -262,7 +144,7 @@ def _cycle(model: NonlinearModel, pre: Pass, x0: Array, save: bool):
     # (split points and the substeps of back contact or a mixed region are rare: their
     # Chebyshev and Taylor steps run in loops, which keeps every program with a cycle smaller)
     def terms_at(tau, idx):
-        return _clenshaw(cheb[idx], (2 * tau - (lo[idx] + hi[idx])) / (hi[idx] - lo[idx]),
+        return clenshaw_terms(cheb[idx], (2 * tau - (lo[idx] + hi[idx])) / (hi[idx] - lo[idx]),
                          loop=True)
 
     def flow(x, w, t1, t2, h, hb):
@@ -464,8 +346,8 @@ def _plain(stats):
 
 def _compose(first, then):
     """The affine map ``then o first`` (six-component maps on the last axis)."""
-    return jnp.stack(_matmul_aff(tuple(jnp.moveaxis(then, -1, 0)),
-                                 tuple(jnp.moveaxis(first, -1, 0))), -1)
+    return jnp.stack(matmul_aff(tuple(jnp.moveaxis(then, -1, 0)),
+                                tuple(jnp.moveaxis(first, -1, 0))), -1)
 
 
 def cycle_map(model, coef, p, x0):
