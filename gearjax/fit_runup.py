@@ -10,9 +10,9 @@ the speed changes slowly against the mesh dynamics), and the residuals are in lo
 
 so that every order and speed counts by its relative error, not by its size (the resonance
 peaks would dominate an absolute loss). There are no phase or offset nuisances: amplitudes
-carry none. All speeds are solved in one vmapped call on one phase grid, and optax's L-BFGS
-(the default) or Levenberg-Marquardt minimise the sum of squares; standard errors are the
-Gauss-Newton ones of :mod:`gearjax.fitting`.
+carry none. All speeds are solved in one batched call on one phase grid, and
+Levenberg-Marquardt (the default, as for traces) or optax's L-BFGS minimise the sum of
+squares; standard errors are the Gauss-Newton ones of :mod:`gearjax.fitting`.
 """
 
 from __future__ import annotations
@@ -165,17 +165,17 @@ def fit_runup(
     optimizer: str | None = None,
 ) -> FitResult:
     """Fit ``fit`` (``mu`` or ``friction_scale``, ``damping_ratio``, ``stiffness_scale``) to
-    the order amplitudes of a run-up (module docstring). ``optimizer``: ``lbfgs`` (optax, the
-    default), ``lm`` or ``adam``; ``loss``: ``l2`` or ``huber`` (of the log residuals in noise
-    levels is not used here: the log residual is already relative). ``samples_per_cycle``
-    (default 64) must exceed twice the highest order.
+    the order amplitudes of a run-up (module docstring). ``optimizer``: ``lm`` (the default for
+    ``l2``), ``lbfgs`` (optax, the default for ``huber``) or ``adam``; ``loss``: ``l2`` or
+    ``huber`` (of the log residuals: not in noise levels, the log residual is already
+    relative). ``samples_per_cycle`` (default 64) must exceed twice the highest order.
 
     The result's ``rms_residual_m`` is the rms of ``A_model - A`` (m); ``model_traces`` holds
     one array, the model's amplitude of every row.
     """
     fit, start, law, optimizer = _checked_options(
         model, fit, dict(mu=mu, damping_ratio=damping_ratio, stiffness_scale=stiffness_scale),
-        friction_scale, loss, optimizer, max_steps, PARAMETERS + ("friction_scale",), "lbfgs")
+        friction_scale, loss, optimizer, max_steps, PARAMETERS + ("friction_scale",), "lm")
     if not isinstance(runup, Runup):
         raise GearInputError("runup", type(runup).__name__, "must be a Runup (check_runup)")
     check_load(model, runup.torque)

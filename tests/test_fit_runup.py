@@ -42,9 +42,10 @@ def test_runup_recovers_mu_and_damping(data):
         est, se = res.estimates[name], res.std_errors[name]
         assert abs(est / truth - 1) < 0.1 and abs(est - truth) < 3 * se, (name, est, se)
     assert res.rms_log_residual == pytest.approx(0.05, rel=0.2)  # the noise put in
-    lm = fit_runup(model, ru, ("mu", "damping_ratio"), mu=0.04, damping_ratio=0.03,
-                   optimizer="lm")
-    assert abs(lm.estimates["mu"] / res.estimates["mu"] - 1) < 1e-6
+    assert res.optimizer == "lm"  # the default for least squares, as for traces
+    bfgs = fit_runup(model, ru, ("mu", "damping_ratio"), mu=0.04, damping_ratio=0.03,
+                     optimizer="lbfgs")
+    assert abs(bfgs.estimates["mu"] / res.estimates["mu"] - 1) < 1e-6
 
 
 def test_a_runup_at_a_torque_past_the_models_range_is_refused(data):
@@ -101,7 +102,7 @@ def test_the_optax_fit_holds_no_host_callback(data, monkeypatch):
                      pf.input_torque)
     calls, real = [], fitting._optax_iterations
     monkeypatch.setattr(fitting, "_optax_iterations", lambda *a: calls.append(a) or real(*a))
-    fit_runup(model, ru, max_steps=2)
+    fit_runup(model, ru, max_steps=2, optimizer="lbfgs")
     assert len(calls) == 1
     text = eqx.filter_jit(real.__wrapped__).lower(*calls[0]).as_text()
     assert "while" in text and "callback" not in text
