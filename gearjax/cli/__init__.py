@@ -79,43 +79,46 @@ def use_cpu_cores() -> None:
         pass
 
 
+def _environment(name: str, valid, allowed: str) -> str | None:
+    """The stripped value of the environment variable ``name`` (None where unset or blank),
+    refused with ``allowed`` where ``valid(value)`` is false."""
+    value = os.environ.get(name)
+    if value is None or not value.strip():
+        return None
+    if not valid(value.strip()):
+        raise GearInputError(name, value, allowed)
+    return value.strip()
+
+
 def _check_xla_choice() -> None:
     """``GEARJAX_XLA_OLDER_EMITTERS`` (:mod:`gearjax.xla_options`) is 0, 1 or unset."""
     from ..xla_options import ENVIRONMENT
 
-    chosen = os.environ.get(ENVIRONMENT)
-    if chosen is not None and chosen.strip() not in ("", "0", "1"):
-        raise GearInputError(ENVIRONMENT, chosen, "must be 1 (XLA's older CPU fusion emitters "
-                             "with any jaxlib), 0 (XLA's default) or unset (the older ones with "
-                             "the jaxlib versions they were measured with)")
+    _environment(ENVIRONMENT, lambda v: v in ("0", "1"), "must be 1 (XLA's older CPU fusion "
+                 "emitters with any jaxlib), 0 (XLA's default) or unset (the older ones with the "
+                 "jaxlib versions they were measured with)")
 
 
 def _check_cache_limit() -> None:
     """``GEARJAX_CACHE_MAX_MB`` (:mod:`gearjax.cache_prune`) is a number >= 0 or unset."""
     from ..cache_prune import DEFAULT_LIMIT_MB, ENVIRONMENT, valid_limit
 
-    chosen = os.environ.get(ENVIRONMENT)
-    if chosen is not None and chosen.strip() and not valid_limit(chosen):
-        raise GearInputError(ENVIRONMENT, chosen, "must be a number of megabytes >= 0 that the "
-                             f"caches may hold (0: no limit; unset: {DEFAULT_LIMIT_MB})")
+    _environment(ENVIRONMENT, valid_limit, "must be a number of megabytes >= 0 that the caches "
+                 f"may hold (0: no limit; unset: {DEFAULT_LIMIT_MB})")
 
 
 def _notices_wanted(args) -> bool:
     """Compile notices on a terminal (not with ``--quiet``); ``GEARJAX_COMPILE_NOTICES=1``
     or ``0`` decides instead where set (a log file, a pipe: stderr then stays the error line
     alone)."""
-    delay = os.environ.get("GEARJAX_COMPILE_NOTICE_AFTER")
-    if delay is not None and stored.notice_delay(delay) is None:
-        raise GearInputError("GEARJAX_COMPILE_NOTICE_AFTER", delay,
-                             "must be a number of seconds >= 0 (or unset: 1)")
-    chosen = os.environ.get("GEARJAX_COMPILE_NOTICES")
-    if chosen is not None and chosen.strip() not in ("0", "1"):
-        raise GearInputError("GEARJAX_COMPILE_NOTICES", chosen, "must be 1 (show), 0 (hide) "
-                             "or unset (shown on a terminal)")
+    _environment("GEARJAX_COMPILE_NOTICE_AFTER", lambda v: stored.notice_delay(v) is not None,
+                 "must be a number of seconds >= 0 (or unset: 1)")
+    chosen = _environment("GEARJAX_COMPILE_NOTICES", lambda v: v in ("0", "1"),
+                          "must be 1 (show), 0 (hide) or unset (shown on a terminal)")
     if getattr(args, "quiet", False):
         return False
     if chosen is not None:
-        return chosen.strip() == "1"
+        return chosen == "1"
     return sys.stderr.isatty()
 
 
