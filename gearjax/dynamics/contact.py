@@ -201,7 +201,8 @@ def params(model: NonlinearModel, op) -> Params:
 
 
 def region_coefficients(data: Array, h: Array, hb: Array, p: Params, elastic_only: bool):
-    """``(alpha, gamma, phi)`` of ``xi'' = alpha xi + gamma xi' + phi`` in one contact region.
+    """``(alpha, gamma, phi)`` of ``xi'' = alpha xi + gamma xi' + phi`` in one contact region:
+    the drive flanks in contact (:func:`drive_coefficients` of their sums) and the back ones.
 
     Args:
         data: :meth:`NonlinearModel.slot_data` (``..., 6 n``).
@@ -209,33 +210,33 @@ def region_coefficients(data: Array, h: Array, hb: Array, p: Params, elastic_onl
         hb: back-side contact (``...``; 1.0 or 0.0).
     """
     n = h.shape[-1]
-    kap, sbk, e, de, kapb, sbkb = split_terms(data, n)
-    w = kap - p.mu * sbk  # (1 - mu sigma beta) kappa
-    wb = kapb + p.mu * sbkb  # (1 + mu sigma' beta') kappa'
-    wd = kap if elastic_only else w
-    wbd = kapb if elastic_only else wb
-    el = jnp.sum(h * w, -1) + hb * jnp.sum(wb, -1)
-    damp = jnp.sum(h * wd, -1) + hb * jnp.sum(wbd, -1)
+    alpha, gamma, phi = drive_coefficients(drive_sums(data, n, h), p, elastic_only)
+    _, _, _, _, kapb, sbkb = split_terms(data, n)
+    wb = jnp.sum(kapb + p.mu * sbkb, -1)  # (1 + mu sigma' beta') kappa'
+    wbd = jnp.sum(kapb, -1) if elastic_only else wb
     r2 = p.r**2
-    back = jnp.where(hb > 0, p.b_hat * jnp.sum(wb, -1), 0.0)  # b = inf: never back contact
-    forcing = r2 * (1 + p.inv_xs * jnp.sum(h * w * e, -1) - back) \
-        + 2 * p.zeta * p.r * p.inv_xs * jnp.sum(h * wd * de, -1)
-    return -r2 * el, -2 * p.zeta * p.r * damp, forcing
+    back = jnp.where(hb > 0, p.b_hat * wb, 0.0)  # b = inf: never back contact
+    return alpha - r2 * hb * wb, gamma - 2 * p.zeta * p.r * hb * wbd, phi - r2 * back
 
 
-def drive_sums(data: Array, n: int) -> Array:
+def drive_sums(data: Array, n: int, h: Array | None = None) -> Array:
     """The slot sums that :func:`drive_coefficients` needs, from :meth:`NonlinearModel.slot_data`
     (``..., 6 n``): ``sum kap, sum sbk`` and the same weighted by ``e`` and by ``de``, stacked on
-    the last axis (``..., 6``). They do not depend on the operating point (unless a friction
-    law is in ``sbk``, evaluated at one point)."""
+    the last axis (``..., 6``), over the slots in drive contact ``h`` (``..., n``; default all).
+    They do not depend on the operating point (unless a friction law is in ``sbk``, evaluated
+    at one point)."""
     kap, sbk, e, de, _, _ = split_terms(data, n)
+    if h is not None:
+        kap, sbk = h * kap, h * sbk
     return jnp.stack([jnp.sum(x, -1) for x in (kap, sbk, kap * e, sbk * e, kap * de,
                                                 sbk * de)], -1)
 
 
 def drive_coefficients(sums: Array, p: Params, elastic_only: bool):
-    """:func:`region_coefficients` of the region with every slot in drive contact (``h = 1``,
-    ``hb = 0``; a slot without stiffness adds nothing) from its :func:`drive_sums`."""
+    """``(alpha, gamma, phi)`` of the flanks in drive contact from their :func:`drive_sums`
+    (every slot: the region of full drive contact, whose sums a pass forms once; a slot
+    without stiffness adds nothing): ``alpha = -r^2 sum (1 - mu sigma beta) kappa`` and the
+    damping and error terms alike."""
     k, sb, ke, sbe, kde, sbde = (sums[..., i] for i in range(6))
     el = k - p.mu * sb
     damp = k if elastic_only else el
