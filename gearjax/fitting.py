@@ -236,7 +236,8 @@ def _optax_iterations(problem, z, state, k, g, until, huber, optimizer: str, gto
         _, _, k, g, _ = carry
         return (k < until) & (g > gtol)
 
-    z, state, k, g, value = jax.lax.while_loop(more, step, (z, state, k, g, jnp.inf + g))
+    z, state, k, g, value = jax.lax.while_loop(more, step,
+                                               (z, state, k, g, jnp.full_like(g, jnp.inf)))
     return z, jax.tree_util.tree_leaves(state), k, g, value
 
 
