@@ -8,7 +8,7 @@ offset ``phi_k`` and an unknown constant offset ``d_k`` (a measurement's zero is
 
 The parameters are kept physical by reparametrisation (``mu = exp(a)``, ``zeta = exp(b)``,
 stiffness scale ``s = exp(c)``) and the least-squares problem is solved by Levenberg-Marquardt
-(:func:`gearjax.fitting._levenberg_marquardt`, one compiled program that also returns the
+(:func:`gearjax.optimisers._levenberg_marquardt`, one compiled program that also returns the
 Jacobian for the statistics) with forward-mode Jacobians through the solver. Phases are
 started from a scan of the cross-correlation with the model at the initial guess. Standard
 errors come from the Gauss-Newton covariance ``s^2 (J^T J)^-1`` in the physical parameters,
@@ -22,8 +22,12 @@ trace's peak-to-peak, so every unknown is of order one), with reverse-mode gradi
 the solver. ``loss="huber"`` is the robust choice for traces with outliers or dropouts: the
 residuals are first scaled by each trace's noise level (the median absolute deviation of a
 least-squares pass, which outliers barely move), then the Huber loss with the classic
-threshold of 1.345 noise levels (95 % efficiency for Gaussian noise) is minimised. Standard
-errors of a Huber fit are the Gauss-Newton ones with the Huber weights ``psi(r)/r`` (the
+threshold of 1.345 noise levels (95 % efficiency for Gaussian noise) is minimised (a noise
+level below ``NOISE_FLOOR`` = 1e-6 of that peak-to-peak, noise-free synthetic traces, counts as
+that floor: smaller is the solver's own error). L-BFGS stops when the relative gradient is below
+1e-9 or the objective stalls; a stalled fit has converged when the Gauss-Newton step still left
+is below 1e-3 standard errors (rounding, not distance from the minimum, held the gradient up).
+Standard errors of a Huber fit are the Gauss-Newton ones with the Huber weights ``psi(r)/r`` (the
 iteratively reweighted least-squares covariance), an approximation.
 """
 
@@ -47,6 +51,7 @@ from .errors import GearInputError, SolverError
 from .fitting import (  # noqa: F401  (re-exported: the fit's public names and test hooks)
     HUBER_DELTA,
     LOSSES,
+    NOISE_FLOOR,
     OPTIMIZERS,
     PARAMETERS,
     PER_TRACE,
@@ -352,10 +357,11 @@ def fit(
         n_par = (len(problem.fit_idx) + 2 * len(checked)) / len(checked)
         noise = np.array([noise_of(np.asarray(pk) - c[1], n_par)
                           for pk, c in zip(pred, checked, strict=True)])
-        noise = np.maximum(noise, 1e-12 * float(problem.scale_d))
-        problem = eqx.tree_at(lambda q: q.weights, problem,
-                              jnp.asarray(float(problem.scale_d) / noise))
-        y, more, converged, stop, at = _solve(problem, y, loss, optimizer, max_steps, rtol, atol)
+        noise = np.maximum(noise, NOISE_FLOOR * float(problem.scale_d))
+        weights = float(problem.scale_d) / noise
+        problem = eqx.tree_at(lambda q: q.weights, problem, jnp.asarray(weights))
+        y, more, converged, stop, at = _solve(problem, y, loss, optimizer, max_steps, rtol, atol,
+                                              NOISE_FLOOR * weights.max())
         iterations += more
     theta, phases, offsets = y
     p_hat = problem.physical(theta)

@@ -1,6 +1,7 @@
-"""What every identification in gearjax shares: the fitted names and their start values,
-the optimisers (Levenberg-Marquardt, one compiled program; L-BFGS and Adam from optax), the losses,
-the Jacobian and the Gauss-Newton statistics.
+"""What every identification in gearjax shares: the fitted names and their start values, one
+pass of an optimiser (:mod:`gearjax.optimisers`: Levenberg-Marquardt; L-BFGS and Adam from
+optax) and when it has converged, the noise levels, the Jacobian and the Gauss-Newton
+statistics.
 
 A problem is any equinox module with ``start`` (the physical parameter vector), ``fit_idx``
 (static: its fitted entries), ``scale_d`` (the residuals' unit), ``times`` (one entry per trace
@@ -17,251 +18,25 @@ import jax.numpy as jnp
 import numpy as np
 
 from .errors import GearInputError, check_count
+from .optimisers import (  # noqa: F401  (re-exported: the fits import them from here)
+    HUBER_DELTA,
+    LOSSES,
+    OPTIMIZERS,
+    Progress,
+    _levenberg_marquardt,
+    _optax_minimise,
+    _residuals,
+    progress_line,
+)
 from .stored import stored_jit
 
 PARAMETERS = ("mu", "damping_ratio", "stiffness_scale")
 PER_TRACE = "mu_per_trace"
 """One friction value per trace (with a friction law: one scale per trace), the others shared."""
 
+
 class IdentifiabilityWarning(UserWarning):
     """A fitted parameter is (nearly) not determined by the traces."""
-
-
-class Progress:
-    """A progress line on stderr while a fit runs: evaluation count and cost, at most twice a
-    second (off unless :func:`progress_line` turned it on; the CLI does)."""
-
-    enabled = False
-    count = 0
-    last = 0.0
-    label = "fit"
-
-    @classmethod
-    def report(cls, cost, evaluations: int = 1) -> None:
-        import sys
-        import time
-
-        cls.count += evaluations
-        now = time.monotonic()
-        if cls.enabled and now - cls.last > 0.5:
-            cls.last = now
-            print(f"\rgearjax: {cls.label}: evaluation {cls.count}, cost {float(cost):.6g}",
-                  end="", file=sys.stderr, flush=True)
-
-    @classmethod
-    def done(cls) -> None:
-        import sys
-
-        if cls.enabled and cls.count:
-            print(f"\rgearjax: {cls.label}: {cls.count} evaluations", file=sys.stderr)
-        cls.count, cls.last = 0, 0.0
-
-
-class progress_line:
-    """``with progress_line("fit"): ...`` shows :class:`Progress` for the fits inside."""
-
-    def __init__(self, label: str = "fit"):
-        self.label = label
-
-    def __enter__(self):
-        Progress.enabled, Progress.label, Progress.count = True, self.label, 0
-        return self
-
-    def __exit__(self, *exc):
-        Progress.done()
-        Progress.enabled = False
-
-
-def _residuals(y, problem):
-    """The residuals at ``y = (theta, phases, offsets)`` (for a caller's own optimiser)."""
-    theta, phases, offsets = y
-    return problem.residuals(problem.physical(theta), phases, offsets)
-
-
-LM_CHUNK = 8
-"""Levenberg-Marquardt iterations per compiled call (the progress line is printed between
-calls, so the program has no host callback and the compilation cache can keep it)."""
-
-
-def _lm_residuals(problem, nf: int, nt: int):
-    """The residuals in ``u = (fitted parameters, phases, offsets / scale_d)``, twice (value
-    and auxiliary output of one ``jacfwd`` pass)."""
-    idx = jnp.asarray(problem.fit_idx)
-
-    def twice(u):
-        r = problem.residuals(problem.start.at[idx].set(u[:nf]), u[nf:nf + nt],
-                              u[nf + nt:] * problem.scale_d)
-        return r, r
-
-    return twice
-
-
-@stored_jit(label="the Levenberg-Marquardt fit")
-def _lm_iterations(problem, state, until, nf: int, nt: int, rtol, atol):
-    """Levenberg-Marquardt iterations from ``state = (v, r, jac_u, lambda, k, done)`` until
-    ``k`` reaches ``until`` or it stops (:func:`_levenberg_marquardt`)."""
-    twice = _lm_residuals(problem, nf, nt)
-
-    def cond(c):
-        return (c[4] < until) & ~c[5]
-
-    def body(c):
-        v, r, jac_u, lam, k, _ = c
-        jac = jac_u.at[:, :nf].multiply(jnp.exp(v[:nf]))  # d/dtheta = p d/dp
-        a, g = jac.T @ jac, jac.T @ r
-        d = jnp.maximum(jnp.diag(a), 1e-30)
-        step = jnp.where(k == 0, 0.0, -jnp.linalg.solve(a + lam * jnp.diag(d), g))
-        v1 = v + step
-        u1 = jnp.concatenate([jnp.exp(v1[:nf]), v1[nf:]])
-        j1, r1 = jax.jacfwd(twice, has_aux=True)(u1)  # one evaluation
-        c0, c1 = 0.5 * r @ r, 0.5 * r1 @ r1
-        ok = jnp.isfinite(c1) & jnp.all(jnp.isfinite(j1)) & ((c1 < c0) | (k == 0))
-        small = jnp.all(jnp.abs(step) <= atol + rtol * jnp.abs(v))
-        done = (k > 0) & ((ok & (small | (c0 - c1 <= rtol * c0))) | (lam > 1e12))
-        v, r, jac_u = (jnp.where(ok, new, old) for old, new in ((v, v1), (r, r1),
-                                                                 (jac_u, j1)))
-        lam = jnp.where(k == 0, lam, jnp.where(ok, lam / 3, lam * 2))
-        return v, r, jac_u, lam, k + 1, done
-
-    return jax.lax.while_loop(cond, body, state)
-
-
-def _levenberg_marquardt(problem, y0, max_steps: int, rtol, atol):
-    """Levenberg-Marquardt with Marquardt's diagonal scaling on ``y0 = (theta, phases,
-    offsets)``: ``(y, steps, converged, residuals, jacobian)``.
-
-    One compiled program (:func:`_lm_iterations`, called for :data:`LM_CHUNK` iterations at
-    a time) with one evaluation site: each iteration forms the residuals and their
-    forward-mode Jacobian once, at the trial point (the first iteration at ``y0``), taken in
-    the physical parameters (finite where one underflows to 0), and accepts the step if the
-    cost falls (then the damping ``lambda`` falls by 3, else it doubles). It stops when an
-    accepted step is below ``atol + rtol |y|`` in every entry, or the cost falls by less than
-    ``rtol`` of itself, or ``lambda`` passes 1e12 (no descent left at this precision). The
-    residuals and the Jacobian at the solution come out, the Jacobian in the physical
-    parameters and the nuisances (as :func:`_jacobian`), so the statistics need no second
-    program. (optimistix's LM gave the same estimates but compiled twice as long here, and
-    the Jacobian for the statistics was a third program: issue 11's cold-fit target.)
-    """
-    theta0, ph0, off0 = (np.asarray(a, dtype=float) for a in y0)  # (set up in NumPy)
-    nf, nt = theta0.size, ph0.size
-    scale = float(problem.scale_d)
-    v0 = np.concatenate([theta0, ph0, off0 / scale])
-    u0 = np.concatenate([np.exp(theta0), ph0, off0 / scale])
-    n_res = jax.eval_shape(_lm_residuals(problem, nf, nt), u0)[0].shape[0]
-    # JAX arrays, strongly typed, as the loop returns them: one compile for every call
-    state = tuple(jnp.asarray(a) for a in (
-        v0, np.full(n_res, np.inf), np.zeros((n_res, v0.size)), np.float64(1e-3), np.int32(0),
-        np.bool_(False)))
-    while True:
-        before = int(state[4])
-        until = np.int32(min(before + LM_CHUNK, max_steps + 1))
-        state = _lm_iterations(problem, state, until, nf, nt, rtol, atol)
-        r = np.asarray(state[1])
-        Progress.report(0.5 * float(r @ r), int(state[4]) - before)
-        if bool(state[5]) or int(state[4]) > max_steps:
-            break
-    v, jac_u = np.asarray(state[0]), np.array(state[2])
-    jac_u[:, nf + nt:] /= scale  # the offsets' columns per metre
-    y = (jnp.asarray(v[:nf]), jnp.asarray(v[nf:nf + nt]), jnp.asarray(v[nf + nt:] * scale))
-    return y, int(state[4]) - 1, bool(state[5]) and bool(np.isfinite(r @ r)), r, jac_u
-
-
-HUBER_DELTA = 1.345
-"""Huber threshold in noise levels (95 % asymptotic efficiency for Gaussian noise)."""
-
-LOSSES = ("l2", "huber")
-OPTIMIZERS = ("lm", "lbfgs", "adam")
-
-
-def _per_residual_loss(r, huber):
-    """``r^2 / 2``, or the Huber loss where ``huber`` (a boolean, may be traced: one compiled
-    fit serves both losses; both are finite, so the unused one adds nothing to the
-    gradient)."""
-    a = jnp.abs(r)
-    hub = jnp.where(a <= HUBER_DELTA, 0.5 * r**2, HUBER_DELTA * (a - 0.5 * HUBER_DELTA))
-    return jnp.where(huber, hub, 0.5 * r**2)
-
-
-OPTAX_CHUNK = 16
-"""optax iterations per compiled call (as :data:`LM_CHUNK`: the progress line between calls,
-no host callback in the program, so the compilation cache keeps it)."""
-
-
-def _optax_parts(problem, huber, optimizer: str):
-    """The objective in ``z = (theta, phases, offsets / scale_d)`` and the optax optimiser."""
-    import optax
-
-    def objective(z):
-        theta, phases, offsets = z
-        r = problem.residuals(problem.physical(theta), phases, offsets * problem.scale_d)
-        return jnp.sum(_per_residual_loss(r, huber))
-
-    return objective, optax.lbfgs() if optimizer == "lbfgs" else optax.adam(1e-2)
-
-
-@stored_jit(label="the optax fit's start")
-def _optax_start(z0, optimizer: str):
-    """The optimiser's state at ``z0``, flat, each leaf strongly typed as the loop keeps it."""
-    _, opt = _optax_parts(None, False, optimizer)
-    return [jnp.asarray(x, dtype=jnp.result_type(x)) for x in
-            jax.tree_util.tree_leaves(opt.init(z0))]
-
-
-@stored_jit(label="the optax fit")
-def _optax_iterations(problem, z, state, k, g, until, huber, optimizer: str, gtol):
-    """optax iterations from ``z`` (its optimiser's flat ``state``, ``k`` steps taken, ``g``
-    the last relative gradient) until ``k`` reaches ``until`` or ``g <= gtol``: the same
-    ``(z, state, k, g)`` and the last objective value."""
-    import optax
-
-    objective, opt = _optax_parts(problem, huber, optimizer)
-    state = jax.tree_util.tree_unflatten(jax.tree_util.tree_structure(opt.init(z)), state)
-    value_and_grad = optax.value_and_grad_from_state(objective)
-
-    def gnorm(grad):
-        return jnp.sqrt(sum(jnp.sum(x**2) for x in jax.tree_util.tree_leaves(grad)))
-
-    def step(carry):
-        z, state, k, _, _ = carry
-        if optimizer == "lbfgs":  # the line search keeps the value and gradient it found
-            value, grad = value_and_grad(z, state=state)
-            updates, state = opt.update(grad, state, z, value=value, grad=grad,
-                                        value_fn=objective)
-        else:
-            value, grad = jax.value_and_grad(objective)(z)
-            updates, state = opt.update(grad, state, z)
-        return optax.apply_updates(z, updates), state, k + 1, gnorm(grad) / (1 + value), value
-
-    def more(carry):
-        _, _, k, g, _ = carry
-        return (k < until) & (g > gtol)
-
-    z, state, k, g, value = jax.lax.while_loop(more, step,
-                                               (z, state, k, g, jnp.full_like(g, jnp.inf)))
-    return z, jax.tree_util.tree_leaves(state), k, g, value
-
-
-def _optax_minimise(problem, y0, huber, optimizer: str, max_steps: int, gtol: float):
-    """Minimise ``sum loss(residuals)`` with optax from ``y0 = (theta, phases, offsets)``
-    (the Huber loss where ``huber``, else least squares), :data:`OPTAX_CHUNK` iterations per
-    compiled call. Returns ``(y, steps, grad_norm)``; the offsets are optimised in units of
-    ``scale_d``."""
-    theta, phases, offsets = (np.asarray(a, dtype=float) for a in y0)  # (set up in NumPy)
-    scale = float(problem.scale_d)
-    z = tuple(jnp.asarray(a) for a in (theta, phases, offsets / scale))
-    state = _optax_start(z, optimizer)
-    k, g = jnp.asarray(np.int32(0)), jnp.asarray(np.float64(np.inf))
-    huber, gtol = np.asarray(huber), np.asarray(gtol, dtype=float)
-    while True:
-        before = int(k)
-        until = np.int32(min(before + OPTAX_CHUNK, max_steps))
-        z, state, k, g, value = _optax_iterations(problem, z, state, k, g, until, huber,
-                                                   optimizer, gtol)
-        Progress.report(float(value), int(k) - before)
-        if int(k) >= max_steps or not float(g) > gtol:
-            break
-    theta, phases, offsets = z
-    return (theta, phases, jnp.asarray(np.asarray(offsets) * scale)), int(k), float(g)
 
 
 @stored_jit(label="the fit's Jacobian")
@@ -287,10 +62,39 @@ def _noise_mad(residual, n_par):
     return float(1.4826 * np.median(np.abs(residual - np.median(residual))))
 
 
-def _solve(problem, y0, loss, optimizer, max_steps, rtol=1e-8, atol=1e-10):
+NOISE_FLOOR = 1e-6
+"""The smallest noise level residuals are taken to have, in their units (``scale_d``: the
+largest peak-to-peak of the traces; log amplitude for a run-up): the steady-state solver's own
+accuracy is 1e-7 ... 1e-8 of the peak-to-peak, so a smaller "noise" is the solver's, not the
+data's (noise-free synthetic traces)."""
+
+STEP_LEFT = 1e-3
+"""An optax fit whose gradient test rounding prevents has converged when the Gauss-Newton step
+still left is below this many standard errors (:func:`_step_left`)."""
+
+
+def _step_left(r, jac, loss: str, noise_floor: float) -> float:
+    """The Gauss-Newton (for Huber: IRLS) step still left from the point of the residuals
+    ``r`` and their Jacobian ``jac``, in standard errors: ``sqrt(g^T H^+ g / s^2)``, ``s^2``
+    the residual variance (at least ``noise_floor^2``). Free of the parameters' and the
+    residuals' scales, where a gradient norm is not."""
+    r, jac = np.asarray(r), np.asarray(jac)
+    w = np.ones_like(r)
+    if loss == "huber":  # psi(r) = w r, the IRLS weights as in _statistics
+        w = np.minimum(1.0, HUBER_DELTA / np.maximum(np.abs(r), 1e-300))
+    g = jac.T @ (w * r)
+    h = jac.T @ (w[:, None] * jac)
+    s2 = max(float(w * r @ r) / max(jac.shape[0] - jac.shape[1], 1), noise_floor**2)
+    left = float(g @ np.linalg.lstsq(h, g, rcond=1e-13)[0]) / s2
+    return math.sqrt(max(left, 0.0)) if math.isfinite(left) else math.inf
+
+
+def _solve(problem, y0, loss, optimizer, max_steps, rtol=1e-8, atol=1e-10,
+           noise_floor=NOISE_FLOOR):
     """One pass of the chosen optimiser from ``y0``: ``(y, steps, converged, why, at)``;
-    ``at``: the residuals and the physical Jacobian at ``y`` where the optimiser has them
-    (Levenberg-Marquardt), else None (then :func:`_jacobian` forms them)."""
+    ``at``: the residuals and the physical Jacobian at ``y`` where the pass formed them, else
+    None (then :func:`_jacobian` forms them). ``noise_floor``: :data:`NOISE_FLOOR` in the
+    residuals' units."""
     if optimizer == "lm":
         y, steps, ok, r, jac = _levenberg_marquardt(problem, y0, max_steps, rtol, atol)
         steps, ok = int(steps), bool(ok)
@@ -299,10 +103,17 @@ def _solve(problem, y0, loss, optimizer, max_steps, rtol=1e-8, atol=1e-10):
                              "are not finite")
         return y, steps, ok, why, (r, jac)
     # the loss, the step budget and the tolerance are inputs: one program serves them all
+    gtol = 1e-9 if optimizer == "lbfgs" else 1e-5
     y, steps, g = _optax_minimise(problem, y0, loss == "huber", optimizer, max_steps, 1e-9)
-    ok = bool(g <= (1e-9 if optimizer == "lbfgs" else 1e-5))
-    why = "" if ok else f"{optimizer} stopped after {steps} steps, relative gradient {g:.3g}"
-    return y, steps, ok, why, None
+    if g <= gtol:
+        return y, steps, True, "", None
+    theta, phases, offsets = y
+    at = _jacobian(problem, problem.physical(theta), phases, offsets)
+    left = _step_left(*at, loss, noise_floor)
+    ok = left <= STEP_LEFT
+    why = "" if ok else (f"{optimizer} stopped after {steps} steps, relative gradient {g:.3g}, "
+                         f"{left:.3g} standard errors from the minimum")
+    return y, steps, ok, why, at
 
 
 def _checked_options(model, fit, start: dict, friction_scale, loss, optimizer, max_steps,

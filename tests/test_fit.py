@@ -170,6 +170,19 @@ def test_fit_cli(setup, tmp_path, capsys):
     assert plot.stat().st_size > 10_000
 
 
+def test_huber_fit_of_noise_free_traces(setup):
+    """Noise-free traces: the noise level a least-squares pass leaves is the solver's (below
+    NOISE_FLOOR), where the relative-gradient test cannot be met in double precision; the
+    Huber pass must still stay at the truth and say it has converged."""
+    pf, model, clean = setup
+    traces = [Trace(t, d, sp, pf.input_torque) for t, d, sp in clean]
+    res = fit(model, traces, ("mu", "damping_ratio"), mu=0.1, damping_ratio=0.05,
+              loss="huber")
+    assert res.converged, res.reason
+    assert res.estimates["mu"] == pytest.approx(MU, rel=1e-5)
+    assert res.estimates["damping_ratio"] == pytest.approx(ZETA, rel=1e-5)
+
+
 def test_trace_from_xarray():
     import xarray as xr
 

@@ -95,13 +95,13 @@ def test_the_optax_fit_holds_no_host_callback(data, monkeypatch):
     inside, every process traced and compiled it afresh (17 s of each first run-up fit)."""
     import equinox as eqx
 
-    from gearjax import fitting
+    from gearjax import optimisers
 
     pf, model, speeds, amp = data
     ru = check_runup(np.repeat(speeds, 5), np.tile(np.arange(1, 6), speeds.size), amp.ravel(),
                      pf.input_torque)
-    calls, real = [], fitting._optax_iterations
-    monkeypatch.setattr(fitting, "_optax_iterations", lambda *a: calls.append(a) or real(*a))
+    calls, real = [], optimisers._optax_iterations
+    monkeypatch.setattr(optimisers, "_optax_iterations", lambda *a: calls.append(a) or real(*a))
     fit_runup(model, ru, max_steps=2, optimizer="lbfgs")
     assert len(calls) == 1
     text = eqx.filter_jit(real.__wrapped__).lower(*calls[0]).as_text()
