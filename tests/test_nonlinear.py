@@ -182,6 +182,20 @@ def test_diffrax_event_march_follows_the_orbit(ideal):
     assert np.max(np.abs(d[1, M:2 * M] - ours)) > 0.01 * np.ptp(ours)
 
 
+def test_the_event_march_holds_no_host_callback(ideal):
+    """No host callback in the march's program (diffrax's check of SaveAt(ts=...) from a
+    traced start was one), so the compilation cache and the program store keep it."""
+    from gearjax.dynamics.contact import params
+    from gearjax.dynamics.impact_march import march_segments, time_grid
+
+    nl, op, *_ = _orbit(ideal, 60e-6, 13300.0, 0.1, 0.05)
+    ts, jump_ts = time_grid(nl, 2, M)
+    text = eqx.filter_jit(march_segments).lower(
+        nl, params(nl, op), jnp.array([1.0, 0.0]), jnp.asarray(ts), jnp.asarray(jump_ts),
+        window=M + 1).as_text()
+    assert "while" in text and "callback" not in text
+
+
 def test_orbit_gradients_match_finite_differences(ideal):
     nl, op, coef, p, found, samples, stats = _orbit(ideal, 60e-6, 13300.0, 0.1, 0.05)
     x_start = found.orbit.x0

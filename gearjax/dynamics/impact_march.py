@@ -5,10 +5,11 @@ with ``Dopri8`` and a PID controller whose ``jump_ts`` are every known discontin
 entry/exit and friction reversal, drive and back side, over all cycles). The contact region
 is an argument of the vector field; a :class:`diffrax.Event` per switching function, with a
 Newton root finder on the dense output, stops the solve where the state leaves the region.
-The loop restarts there with the new region, so no switch is stepped across. Samples at the
-output phases are merged from the segments. Batches of operating points go through
-``jax.vmap`` of the whole loop (every member runs as many segments as the one with most
-switches).
+The loop restarts there with the new region, so no switch is stepped across; it also restarts
+at every whole mesh cycle, and each segment's samples at the output phases come from its dense
+output (so the program holds no host callback and the compilation cache keeps it). Batches of
+operating points go through ``jax.vmap`` of the whole loop (every member runs as many segments
+as the one with most switches).
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ..stored import stored_jit
 from .contact import NonlinearModel, Params, params, region_coefficients, sides, switches
 from .march import MarchResult, SolverError
 from .model import Operating, check_operating
@@ -41,29 +43,40 @@ def _field(model: NonlinearModel):
 
 
 def _events(model: NonlinearModel):
+    """One event: the least of the switching functions, each signed > 0 inside the region,
+    crosses zero downwards where the state first leaves it. (One scalar condition, not one per
+    switch: Newton's root find then solves a 1 x 1 system, where n + 1 conditions made it a
+    least-squares one, a LAPACK QR that ``jax.export`` cannot keep.)"""
     import diffrax
     import optimistix as optx  # here, not at the top: 0.15 s of import a periodic run skips
 
     n = model.n_slots
 
-    def make(i):
-        def cond(t, y, args, **kwargs):
-            p, side = args
-            g, _ = switches(model.slot_data(t, p.speed, p.torque), y[0], y[1], p, _ALL(n))
-            return jnp.where(side[i] > 0.5, g[i], -g[i])  # > 0 inside the region
+    def cond(t, y, args, **kwargs):
+        p, side = args
+        g, _ = switches(model.slot_data(t, p.speed, p.torque), y[0], y[1], p, _ALL(n))
+        return jnp.min(jnp.where(side > 0.5, g, -g))  # > 0 inside the region
 
-        return cond
-
-    conds = tuple(make(i) for i in range(n + 1))
-    return diffrax.Event(conds, root_finder=optx.Newton(rtol=1e-13, atol=1e-13),
-                         direction=tuple(False for _ in conds))
+    return diffrax.Event(cond, root_finder=optx.Newton(rtol=1e-13, atol=1e-13),
+                         direction=False)
 
 
-def march_segments(model: NonlinearModel, p: Params, y0, ts, jump_ts, *, rtol=1e-10,
-                   atol=1e-12, max_segments=100_000, max_steps=100_000):
-    """March from ``y0`` at ``ts[0]`` to ``ts[-1]``; returns (samples at ``ts``, segments, ok).
+MAX_STEPS = 16_384
+"""Steps a segment (at most one mesh cycle) may take: its dense output holds this many."""
 
-    Jittable and vmappable over ``p`` and ``y0``.
+
+def march_segments(model: NonlinearModel, p: Params, y0, ts, jump_ts, *, window: int,
+                   rtol=1e-10, atol=1e-12, max_segments=100_000, max_steps=MAX_STEPS):
+    """March from ``y0`` at ``ts[0]`` to ``ts[-1]``; returns (samples at ``ts``, segments, ok,
+    whether a segment ran out of steps).
+
+    Each segment ends at a switch or at the next whole mesh cycle, whichever comes first, and
+    is sampled from its dense output; ``window``: the most of ``ts`` in any interval
+    ``(t, t + 1]`` (``samples_per_cycle + 1`` on :func:`time_grid`'s). (Saving at ``ts``
+    through ``diffrax.SaveAt(ts=...)`` from a traced segment start would put a host callback,
+    diffrax's check of the save times, in the program, which no compilation cache keeps.)
+    ``max_steps``: per segment, so at most a mesh cycle. Jittable and vmappable over ``p`` and
+    ``y0``.
     """
     import diffrax
 
@@ -73,6 +86,7 @@ def march_segments(model: NonlinearModel, p: Params, y0, ts, jump_ts, *, rtol=1e
         diffrax.PIDController(rtol=rtol, atol=atol, pcoeff=0.4, icoeff=0.3), jump_ts=jump_ts)
     t_end = ts[-1]
     out0 = jnp.full(ts.shape + (2,), jnp.nan).at[0].set(y0)
+    last = max(ts.shape[0] - window, 0)
 
     def side_of(t, y):
         g, dg = switches(model.slot_data(t, p.speed, p.torque), y[0], y[1], p,
@@ -80,31 +94,37 @@ def march_segments(model: NonlinearModel, p: Params, y0, ts, jump_ts, *, rtol=1e
         return sides(g, dg)
 
     def body(carry):
-        t, y, out, k, ok = carry
+        t, y, out, k, ok, _ = carry
         side = side_of(t, y)
-        saveat = diffrax.SaveAt(subs=[diffrax.SubSaveAt(ts=jnp.clip(ts, t, t_end)),
-                                      diffrax.SubSaveAt(t1=True)])
-        sol = diffrax.diffeqsolve(term, diffrax.Dopri8(), t0=t, t1=t_end, dt0=None, y0=y,
-                                  args=(p, side), saveat=saveat, stepsize_controller=controller,
-                                  event=event, max_steps=max_steps, throw=False)
-        t_new = sol.ts[1][0]
-        y_new = sol.ys[1][0]
+        sol = diffrax.diffeqsolve(term, diffrax.Dopri8(), t0=t,
+                                  t1=jnp.minimum(jnp.floor(t) + 1.0, t_end), dt0=None, y0=y,
+                                  args=(p, side), saveat=diffrax.SaveAt(t1=True, dense=True),
+                                  stepsize_controller=controller, event=event,
+                                  max_steps=max_steps, throw=False)
+        t_new, y_new = sol.ts[0], sol.ys[0]
         good = (sol.result == diffrax.RESULTS.successful) | (
             sol.result == diffrax.RESULTS.event_occurred)
-        valid = (ts >= t) & (ts <= t_new) & jnp.all(jnp.isfinite(sol.ys[0]), -1)
-        out = jnp.where(valid[:, None], sol.ys[0], out)
-        return t_new, y_new, out, k + 1, ok & good & (t_new > t)
+        # the samples in (t, t_new]: inside the window from the first sample after t
+        j0 = jnp.minimum(jnp.searchsorted(ts, t, side="right"), last).astype(int)
+        zero = jnp.zeros_like(j0)
+        tw = jax.lax.dynamic_slice(ts, (j0,), (window,))
+        yw = jax.vmap(lambda s: sol.evaluate(jnp.clip(s, t, t_new)))(tw)
+        valid = (tw > t) & (tw <= t_new) & jnp.all(jnp.isfinite(yw), -1)
+        old = jax.lax.dynamic_slice(out, (j0, zero), (window, 2))
+        out = jax.lax.dynamic_update_slice(out, jnp.where(valid[:, None], yw, old), (j0, zero))
+        steps_out = sol.result == diffrax.RESULTS.max_steps_reached
+        return t_new, y_new, out, k + 1, ok & good & (t_new > t), steps_out
 
     def cond(carry):
-        t, _, _, k, ok = carry
+        t, _, _, k, ok, _ = carry
         return (t < t_end) & (k < max_segments) & ok
 
-    t, y, out, k, ok = jax.lax.while_loop(
-        cond, body, (ts[0], y0, out0, jnp.asarray(0), jnp.asarray(True)))
-    return out, k, ok & (t >= t_end)
+    t, y, out, k, ok, steps_out = jax.lax.while_loop(
+        cond, body, (ts[0], y0, out0, jnp.asarray(0), jnp.asarray(True), jnp.asarray(False)))
+    return out, k, ok & (t >= t_end), steps_out
 
 
-_march_jit = eqx.filter_jit(march_segments)
+_march_jit = stored_jit(march_segments, label="the nonlinear mesh's event march")
 
 
 def march_nonlinear(model: NonlinearModel, op: Operating, cycles: int = 60,
@@ -130,10 +150,14 @@ def march_nonlinear(model: NonlinearModel, op: Operating, cycles: int = 60,
         d0, v0 = (jnp.asarray(x, dtype=float) for x in initial_state)
         y0 = jnp.stack([d0 / xs, v0 * tc / xs])
     ts, jump_ts = time_grid(model, cycles, samples_per_cycle)
-    out, segments, ok = _march_jit(model, params(model, op), y0, jnp.asarray(ts),
-                                   jnp.asarray(jump_ts), rtol=rtol, atol=atol)
+    out, segments, ok, steps_out = _march_jit(model, params(model, op), y0, jnp.asarray(ts),
+                                   jnp.asarray(jump_ts), window=samples_per_cycle + 1,
+                                   rtol=rtol, atol=atol)
     if not bool(ok):
-        raise SolverError(f"nonlinear time marching failed after {int(segments)} segments")
+        why = (f": a mesh cycle needs more than {MAX_STEPS:,} steps at rtol {rtol:g} (a low "
+               "speed: many natural periods per mesh cycle)") if bool(steps_out) else ""
+        raise SolverError(f"nonlinear time marching failed after {int(segments)} "
+                          f"segments{why}")
     return MarchResult(time=jnp.asarray(ts) * tc, phase=jnp.asarray(ts), dte=out[:, 0] * xs,
                        dte_rate=out[:, 1] * xs / tc, num_steps=segments)
 
@@ -148,9 +172,9 @@ def time_grid(model: NonlinearModel, cycles: int, samples_per_cycle: int):
 
 
 @eqx.filter_jit
-def _batch(model, p, y0, ts, jump_ts, rtol, atol):
-    return jax.vmap(lambda q, y: march_segments(model, q, y, ts, jump_ts, rtol=rtol,
-                                                atol=atol))(p, y0)
+def _batch(model, p, y0, ts, jump_ts, window: int, rtol, atol):
+    return jax.vmap(lambda q, y: march_segments(model, q, y, ts, jump_ts, window=window,
+                                                rtol=rtol, atol=atol))(p, y0)
 
 
 def march_nonlinear_batch(model: NonlinearModel, op: Operating, cycles: int = 60,
@@ -193,7 +217,8 @@ def march_nonlinear_batch(model: NonlinearModel, op: Operating, cycles: int = 60
 
     p = jax.tree_util.tree_map(shard, params(model, ops))
     ts, jump_ts = time_grid(model, cycles, samples_per_cycle)
-    out, _, ok = _batch(model, p, shard(y0), jnp.asarray(ts), jnp.asarray(jump_ts), rtol, atol)
+    out, _, ok, _ = _batch(model, p, shard(y0), jnp.asarray(ts), jnp.asarray(jump_ts),
+                        samples_per_cycle + 1, rtol, atol)
     out, ok = out[:n], ok[:n]
     dte = jnp.where(ok[:, None], out[..., 0] * xs[:, None], jnp.nan)
     rate = jnp.where(ok[:, None], out[..., 1] * (xs / tc)[:, None], jnp.nan)
