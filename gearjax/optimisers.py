@@ -235,7 +235,8 @@ def _optax_minimise(problem, y0, huber, optimizer: str, max_steps: int, gtol: fl
     """Minimise ``sum loss(residuals)`` with optax from ``y0 = (theta, phases, offsets)``
     (the Huber loss where ``huber``, else least squares), :data:`OPTAX_CHUNK` iterations per
     compiled call, until the relative gradient is at most ``gtol``, ``max_steps`` are taken, or
-    a chunk lowers the objective no more (a stall: rounding bounds the gradient). Returns
+    an L-BFGS chunk lowers the objective no more (a stall: rounding bounds the gradient; Adam's
+    objective is not monotone, so it runs on). Returns
     ``(y, steps, grad_norm)``; the offsets are optimised in units of ``scale_d``."""
     theta, phases, offsets = (np.asarray(a, dtype=float) for a in y0)  # (set up in NumPy)
     scale = float(problem.scale_d)
@@ -250,7 +251,8 @@ def _optax_minimise(problem, y0, huber, optimizer: str, max_steps: int, gtol: fl
         z, state, k, g, value = _optax_iterations(problem, z, state, k, g, until, huber,
                                                    optimizer, gtol)
         Progress.report(float(value), int(k) - before)
-        if int(k) >= max_steps or not float(g) > gtol or not float(value) < best:
+        stalled = optimizer == "lbfgs" and not float(value) < best
+        if int(k) >= max_steps or not float(g) > gtol or stalled:
             break
         best = float(value)
     theta, phases, offsets = z

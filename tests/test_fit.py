@@ -176,7 +176,7 @@ def test_huber_fit_of_noise_free_traces(setup):
     Huber pass must still stay at the truth and say it has converged."""
     pf, model, clean = setup
     traces = [Trace(t, d, sp, pf.input_torque) for t, d, sp in clean]
-    res = fit(model, traces, ("mu", "damping_ratio"), mu=0.1, damping_ratio=0.05,
+    res = fit(model, traces, ("mu", "damping_ratio"), mu=1.02 * MU, damping_ratio=1.02 * ZETA,
               loss="huber")
     assert res.converged, res.reason
     assert res.estimates["mu"] == pytest.approx(MU, rel=1e-5)
