@@ -87,13 +87,25 @@ def test_single_dof_against_independent_two_dof(pair, curve, speed_rpm, mu):
     assert np.max(np.abs(np.asarray(res.dte) - ref)) < 1e-5 * ptp
 
 
-def test_periodic_equals_long_marching(pair, curve):
+def test_periodic_equals_long_marching(pair, curve, monkeypatch):
+    """... and the march's program holds no host callback (diffrax's run-time check of traced
+    SaveAt(ts=...) times was one), so the compilation cache keeps it between runs."""
+    import importlib
+
+    import equinox as eqx
+
+    march_module = importlib.import_module("gearjax.dynamics.march")  # (the package's
+    # `march` is the function)
+    calls, real = [], march_module._solve
+    monkeypatch.setattr(march_module, "_solve", lambda *a: calls.append(a) or real(*a))
     model = DTEModel(PairCurve(pair, *curve))
     op = Operating(rpm(9000.0), TORQUE, 0.1, 0.05)
     res = periodic_response(model, op, 64)
     marched = march(model, op, cycles=80, samples_per_cycle=64)
     last = np.asarray(marched.dte[-65:-1])
     assert np.max(np.abs(last - np.asarray(res.dte))) < 1e-6 * np.ptp(res.dte)
+    text = eqx.filter_jit(real.__wrapped__).lower(*calls[0]).as_text()
+    assert "while" in text and "callback" not in text
 
 
 def test_linear_in_torque(pair, curve):

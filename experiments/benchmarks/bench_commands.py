@@ -69,6 +69,10 @@ def main(argv=None):
             "fit, 2 parameters, 3 traces": [*cli, "fit", "--preset", "nasa-art", "--trace",
                                             "t3000.csv", "--trace", "t5000.csv", "--trace",
                                             "t7000.csv", "--speed-rpm", "3000,5000,7000"],
+            # no target: the event march, whose program no cache kept before session 22
+            "simulate --method march (nonlinear, 14500 rpm)": [
+                *cli, "simulate", "--preset", "nasa-art", "--speed-rpm", "14500", "--mu", "0.1",
+                "--method", "march", "--out", "m.csv"],
         }
         if args.main_job:
             commands["main job (sweep)"] = [*cli, "sweep", "--out", "main"]
@@ -82,10 +86,11 @@ def main(argv=None):
             cache = work / f"cache-{len(name)}-{name.split()[0]}"
             first = run(cmd, cache, work)
             second = run(cmd, cache, work)
-            target = TARGETS[name]
+            target = TARGETS.get(name)
+            shown = f"{target[0]:5.1f}/{target[1]:.1f} s" if target else "-"
             print(f"{name:30s} {first[0]:9.2f}s {first[1]:4d}+{first[2]:3d} {first[3]:5.1f}s "
                   f"{second[0]:10.2f}s {second[1]:4d}+{second[2]:3d} {second[3]:5.1f}s "
-                  f"{target[0]:5.1f}/{target[1]:.1f} s")
+                  f"{shown:>12s}")
         print("\nprograms: XLA programs compiled + loaded from the cache, and the seconds "
               "both took (JAX_LOG_COMPILES=1); the rest of a run is Python start-up, imports, "
               "tracing and lowering (which the cache cannot skip) and the computation")

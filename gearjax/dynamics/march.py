@@ -4,7 +4,8 @@ The normalised single-DOF equation (see :mod:`gearjax.dynamics.model`) is integr
 mesh-phase time from a given state (default: the static deflection at phase 0) with an
 adaptive explicit Runge-Kutta method (``Dopri8`` by default) and a PID step-size controller
 whose ``jump_ts`` are every known discontinuity over all the cycles (pair entry/exit, friction
-reversal at the pitch point, LTCA kinks): the solver steps to each and restarts after it. With
+reversal at the pitch point, LTCA kinks): the solver steps to each and restarts after it. Each
+mesh cycle is one solve, sampled from its dense output (:func:`cycles_dense`). With
 the default ``rtol = 1e-10, atol = 1e-12`` (relative to the static deflection) the marched
 steady state matches the periodic solution to about 1e-8 of its peak-to-peak value (tested).
 """
@@ -14,11 +15,13 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array
 
 from ..errors import SolverError, check_count
+from ..stored import stored_jit
 from .model import (
     DTEModel,
     Operating,
@@ -87,22 +90,62 @@ def march(model: DTEModel, op: Operating, cycles: int = 60, samples_per_cycle: i
     jump_ts = jump_ts[(jump_ts > 0) & (jump_ts < cycles)]
     ts = np.arange(cycles * samples_per_cycle + 1) / samples_per_cycle
     args = (model.frequency_ratio(op.speed), op.mu, op.zeta, 1.0 / xs, op.speed, op.torque)
-    sol = _solve(model, y0, args, jnp.asarray(ts), jnp.asarray(jump_ts), rtol, atol,
-                 solver or diffrax.Dopri8(), max_steps)
-    if not bool(sol.result == diffrax.RESULTS.successful):
-        raise SolverError(f"time marching failed: {diffrax.RESULTS[sol.result]}")
-    ys = sol.ys
+    ys, ok, steps = _solve(model, y0, args, cycles, samples_per_cycle, jnp.asarray(jump_ts),
+                           rtol, atol, solver or diffrax.Dopri8(), max_steps)
+    if not bool(ok):
+        raise SolverError(f"time marching failed: a mesh cycle needed more than "
+                          f"{steps_per_cycle(max_steps, cycles):,} steps, or a step failed")
     return MarchResult(time=jnp.asarray(ts) * tc, phase=jnp.asarray(ts), dte=ys[:, 0] * xs,
-                       dte_rate=ys[:, 1] * xs / tc, num_steps=sol.stats["num_steps"])
+                       dte_rate=ys[:, 1] * xs / tc, num_steps=steps)
 
 
-@eqx.filter_jit
-def _solve(model, y0, args, ts, jump_ts, rtol, atol, solver, max_steps):
+def cycles_dense(term, solver, y0, args, cycles: int, samples_per_cycle: int, period,
+                 controller, steps_per_cycle: int):
+    """Integrate ``cycles`` cycles of length ``period`` (may be traced), one
+    ``diffrax.diffeqsolve`` per cycle, each sampled at ``samples_per_cycle`` points from its
+    dense output: ``(states (cycles * samples_per_cycle + 1, n), all cycles succeeded, steps)``.
+
+    (``diffrax.SaveAt(ts=...)`` checks its save times at run time, a host callback, because
+    they are traced: no compilation cache keeps such a program, so each run compiled it anew.)
+    Jittable; ``cycles``, ``samples_per_cycle`` and ``steps_per_cycle`` static."""
+    import diffrax
+
+    frac = jnp.arange(1, samples_per_cycle + 1) / samples_per_cycle
+    out0 = jnp.zeros((cycles * samples_per_cycle + 1,) + jnp.shape(y0)).at[0].set(y0)
+
+    def one(k, carry):
+        y, out, ok, steps = carry
+        t0 = k * period
+        sol = diffrax.diffeqsolve(term, solver, t0=t0, t1=(k + 1) * period, dt0=None, y0=y,
+                                  args=args, saveat=diffrax.SaveAt(t1=True, dense=True),
+                                  stepsize_controller=controller, max_steps=steps_per_cycle,
+                                  throw=False)
+        end = sol.ys[0]
+        ys = jax.vmap(sol.evaluate)(t0 + frac[:-1] * period)
+        ys = jnp.concatenate([ys, end[None]])
+        k0 = jnp.zeros((), int)
+        out = jax.lax.dynamic_update_slice(out, ys, (1 + k * samples_per_cycle,)
+                                           + (k0,) * (ys.ndim - 1))
+        good = sol.result == diffrax.RESULTS.successful
+        return end, out, ok & good, steps + sol.stats["num_steps"]
+
+    _, out, ok, steps = jax.lax.fori_loop(
+        0, cycles, one, (y0, out0, jnp.asarray(True), jnp.zeros((), int)))
+    return out, ok, steps
+
+
+def steps_per_cycle(max_steps: int, cycles: int) -> int:
+    """The per-cycle step limit of a march allowed ``max_steps`` in all: twice the mean."""
+    return max(1000, -(-2 * max_steps // cycles))
+
+
+@stored_jit(label="the time march")
+def _solve(model, y0, args, cycles: int, samples_per_cycle: int, jump_ts, rtol, atol, solver,
+           max_steps: int):
     import diffrax
 
     controller = diffrax.ClipStepSizeController(
         diffrax.PIDController(rtol=rtol, atol=atol, pcoeff=0.4, icoeff=0.3), jump_ts=jump_ts)
-    return diffrax.diffeqsolve(
-        diffrax.ODETerm(_vector_field(model)), solver, t0=0.0, t1=ts[-1], dt0=1e-3, y0=y0,
-        args=args, saveat=diffrax.SaveAt(ts=ts), stepsize_controller=controller,
-        max_steps=max_steps, throw=False)
+    return cycles_dense(diffrax.ODETerm(_vector_field(model)), solver, y0, args, cycles,
+                        samples_per_cycle, 1.0, controller,
+                        steps_per_cycle(max_steps, cycles))

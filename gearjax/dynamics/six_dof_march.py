@@ -3,13 +3,13 @@
 
 from __future__ import annotations
 
-import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array
 
 from ..errors import GearInputError, SolverError
-from .march import MarchResult
+from ..stored import stored_jit
+from .march import MarchResult, cycles_dense, steps_per_cycle
 from .model import Operating, check_operating, friction_signs
 from .six_dof import SixDOFModel
 
@@ -54,7 +54,6 @@ def march_6dof(model: SixDOFModel, op: Operating, cycles: int = 80, samples_per_
     """March the twelve physical states from rest at the static mesh deflection (diffrax
     Dopri8, every stiffness jump and the pitch point a step edge). Returns the DTE record and
     the states at the samples (``(cycles * M + 1, 12)``)."""
-    import diffrax
 
     check_operating(op, model.mesh)
     b = model.bearings
@@ -72,29 +71,32 @@ def march_6dof(model: SixDOFModel, op: Operating, cycles: int = 80, samples_per_
     jump_ts = jump_ts[(jump_ts > 0) & (jump_ts < cycles)] * float(tc)
     ts = np.arange(cycles * samples_per_cycle + 1) / samples_per_cycle * float(tc)
     scale = float(delta0)
-    controller = diffrax.ClipStepSizeController(
-        diffrax.PIDController(rtol=rtol, atol=rtol * 1e-2 * scale / float(pair.base_radii[0]),
-                              pcoeff=0.4, icoeff=0.3), jump_ts=jnp.asarray(jump_ts))
-    sol = _march(model, y0, (tc, op.torque, op.mu, op.zeta, op.speed), jnp.asarray(ts),
-                 controller, max_steps)
-    if not bool(sol.result == diffrax.RESULTS.successful):
-        raise SolverError(f"six-DOF marching failed: {diffrax.RESULTS[sol.result]}")
+    y, ok, steps = _march(model, y0, (tc, op.torque, op.mu, op.zeta, op.speed), cycles,
+                          samples_per_cycle, jnp.asarray(jump_ts), rtol,  # (atol an array:
+                          # it moves with the load, and one program serves every load)
+                          jnp.asarray(rtol * 1e-2 * scale / float(pair.base_radii[0])),
+                          max_steps)
+    if not bool(ok):
+        raise SolverError(f"six-DOF marching failed: a mesh cycle needed more than "
+                          f"{steps_per_cycle(max_steps, cycles):,} steps, or a step failed")
     rb1, rb2 = pair.base_radii
-    y = sol.ys
     dte = rb1 * y[:, 0] - rb2 * y[:, 1] + y[:, 2] - y[:, 3]
     rate = rb1 * y[:, 6] - rb2 * y[:, 7] + y[:, 8] - y[:, 9]
     return MarchResult(time=jnp.asarray(ts), phase=jnp.asarray(ts) / tc, dte=dte,
-                       dte_rate=rate, num_steps=sol.stats["num_steps"]), y
+                       dte_rate=rate, num_steps=steps), y
 
 
-@eqx.filter_jit
-def _march(model, y0, args, ts, controller, max_steps):
+@stored_jit(label="the six-DOF time march")
+def _march(model, y0, args, cycles: int, samples_per_cycle: int, jump_ts, rtol, atol,
+           max_steps: int):
     import diffrax
 
-    return diffrax.diffeqsolve(
-        diffrax.ODETerm(six_dof_field(model)), diffrax.Dopri8(), t0=0.0, t1=ts[-1],
-        dt0=ts[1] * 1e-2, y0=y0, args=args, saveat=diffrax.SaveAt(ts=ts),
-        stepsize_controller=controller, max_steps=max_steps, throw=False)
+    controller = diffrax.ClipStepSizeController(  # (built here: its norm, a function, has no
+        # stable text for the program store's key)
+        diffrax.PIDController(rtol=rtol, atol=atol, pcoeff=0.4, icoeff=0.3), jump_ts=jump_ts)
+    return cycles_dense(diffrax.ODETerm(six_dof_field(model)), diffrax.Dopri8(), y0, args,
+                        cycles, samples_per_cycle, args[0], controller,
+                        steps_per_cycle(max_steps, cycles))
 
 
 def march_histories(model: SixDOFModel, op: Operating, phase, y) -> dict[str, Array]:

@@ -12,11 +12,11 @@ Friction on the whole normal load only (the physical form).
 
 from __future__ import annotations
 
-import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
-from .march import MarchResult, SolverError
+from ..stored import stored_jit
+from .march import MarchResult, SolverError, cycles_dense, steps_per_cycle
 from .model import DTEModel, Operating, check_operating, require_coulomb
 
 
@@ -45,7 +45,6 @@ def march_two_dof(model: DTEModel, op: Operating, cycles: int = 60,
                   samples_per_cycle: int = 256, *, rtol: float = 1e-10,
                   max_steps: int = 2_000_000) -> MarchResult:
     """March the two-DOF equations from the static deflection (on the pinion angle)."""
-    import diffrax
 
     check_operating(op, model)
     if model.friction_on_elastic_only or model.has_errors:
@@ -62,24 +61,26 @@ def march_two_dof(model: DTEModel, op: Operating, cycles: int = 60,
     jump_ts = jump_ts[(jump_ts > 0) & (jump_ts < cycles)] * float(tc)
     ts = np.arange(cycles * samples_per_cycle + 1) / samples_per_cycle * float(tc)
     scale = float(delta0 / pair.base_radii[0])
-    sol = _solve(model, y0, (tc, op.torque, op.mu, op.zeta), jnp.asarray(ts),
-                 jnp.asarray(jump_ts), rtol, rtol * 1e-2 * scale, max_steps)
-    if not bool(sol.result == diffrax.RESULTS.successful):
-        raise SolverError(f"two-DOF marching failed: {diffrax.RESULTS[sol.result]}")
+    ys, ok, steps = _solve(model, y0, (tc, op.torque, op.mu, op.zeta), cycles,
+                           samples_per_cycle, jnp.asarray(jump_ts), rtol,
+                           jnp.asarray(rtol * 1e-2 * scale), max_steps)
+    if not bool(ok):
+        raise SolverError(f"two-DOF marching failed: a mesh cycle needed more than "
+                          f"{steps_per_cycle(max_steps, cycles):,} steps, or a step failed")
     rb1, rb2 = pair.base_radii
-    dte = rb1 * sol.ys[:, 0] - rb2 * sol.ys[:, 2]
-    rate = rb1 * sol.ys[:, 1] - rb2 * sol.ys[:, 3]
+    dte = rb1 * ys[:, 0] - rb2 * ys[:, 2]
+    rate = rb1 * ys[:, 1] - rb2 * ys[:, 3]
     return MarchResult(time=jnp.asarray(ts), phase=jnp.asarray(ts) / tc, dte=dte,
-                       dte_rate=rate, num_steps=sol.stats["num_steps"])
+                       dte_rate=rate, num_steps=steps)
 
 
-@eqx.filter_jit
-def _solve(model, y0, args, ts, jump_ts, rtol, atol, max_steps):
+@stored_jit(label="the two-DOF time march")
+def _solve(model, y0, args, cycles: int, samples_per_cycle: int, jump_ts, rtol, atol,
+           max_steps: int):
     import diffrax
 
     controller = diffrax.ClipStepSizeController(
         diffrax.PIDController(rtol=rtol, atol=atol, pcoeff=0.4, icoeff=0.3), jump_ts=jump_ts)
-    return diffrax.diffeqsolve(
-        diffrax.ODETerm(two_dof_field(model)), diffrax.Dopri8(), t0=0.0, t1=ts[-1],
-        dt0=ts[1] * 1e-2, y0=y0, args=args, saveat=diffrax.SaveAt(ts=ts),
-        stepsize_controller=controller, max_steps=max_steps, throw=False)
+    return cycles_dense(diffrax.ODETerm(two_dof_field(model)), diffrax.Dopri8(), y0, args,
+                        cycles, samples_per_cycle, args[0], controller,
+                        steps_per_cycle(max_steps, cycles))
