@@ -303,19 +303,26 @@ def responses(model: SixDOFModel, op: Operating, coef: SixDOFCoefficients, x: Ar
     }
 
 
+@stored_jit(label="the six-DOF system matrices")
+def _system_matrices(model: SixDOFModel, taus, op: Operating):
+    """``A(tau)`` (``(n, 10, 10)``) at the phases ``taus``, one operating point: one compiled
+    program (op by op it was some hundred small ones in every six-DOF command)."""
+    p = _parameters(model, op)
+    return jax.vmap(lambda *s: system_matrix(s, p)[0])(*_sums(model.mesh, taus))
+
+
 def eigen_rate(model: SixDOFModel, speeds, mu=0.0, zeta=0.0) -> float:
     """``max |lambda(A(tau))|`` per mesh cycle over the cycle, at the slowest speed and the
     extremes of mu and zeta (numerically, on 129 phases)."""
     slowest = float(np.min(np.asarray(speeds)))
-    taus = jnp.linspace(0.0, 1.0, 129)
-    sums = _sums(model.mesh, taus)
+    taus = np.linspace(0.0, 1.0, 129)
     rate = 0.0
     bound = 1.0 if model.mesh.friction.is_constant else float(model.mesh.friction.bound)
     for m in {float(np.min(mu)) * bound, float(np.max(mu)) * bound}:
         for z in {float(np.min(zeta)), float(np.max(zeta))}:
-            p = _parameters(model, Operating(slowest, 1.0, m, z))
-            a = jax.vmap(lambda *s, p=p: system_matrix(s, p)[0])(*sums)
-            rate = max(rate, float(np.max(np.abs(np.linalg.eigvals(np.asarray(a))))))
+            op = Operating(*(jnp.asarray(v, dtype=float) for v in (slowest, 1.0, m, z)))
+            a = np.asarray(_system_matrices(model, taus, op))
+            rate = max(rate, float(np.max(np.abs(np.linalg.eigvals(a)))))
     return rate
 
 

@@ -101,7 +101,15 @@ def _march(model, y0, args, cycles: int, samples_per_cycle: int, jump_ts, rtol, 
 
 def march_histories(model: SixDOFModel, op: Operating, phase, y) -> dict[str, Array]:
     """The histories of :func:`responses` from marched physical states ``y`` (``(T, 12)``, the
-    order of :func:`six_dof_field`) at mesh phases ``phase``."""
+    order of :func:`six_dof_field`) at mesh phases ``phase`` (one compiled program; the
+    operating values are its inputs)."""
+    op = Operating(*(jnp.asarray(v, dtype=float) for v in (op.speed, op.torque, op.mu,
+                                                            op.zeta)))
+    return _histories(model, op, jnp.asarray(phase), jnp.asarray(y))
+
+
+@stored_jit(label="the six-DOF march's histories")
+def _histories(model: SixDOFModel, op: Operating, phase, y) -> dict[str, Array]:
     from .post import pair_forces
 
     b = model.bearings
