@@ -67,6 +67,8 @@ def march(model: DTEModel, op: Operating, cycles: int = 60, samples_per_cycle: i
         initial_state: ``(delta (m), d delta/dt (m/s))`` at phase 0; default the static
             deflection ``W / sum_j (1 - mu sigma_j beta_j) k_j`` at phase 0, at rest.
         rtol, atol: tolerances of the normalised state (DTE over the static deflection).
+        max_steps: the step budget of the whole march; one cycle may take twice its share, at
+            most :data:`MAX_CYCLE_STEPS`.
 
     Raises:
         SolverError: the integration failed.
@@ -134,9 +136,16 @@ def cycles_dense(term, solver, y0, args, cycles: int, samples_per_cycle: int, pe
     return out, ok, steps
 
 
+MAX_CYCLE_STEPS = 32_768
+"""The most steps one mesh cycle of a march may take: each cycle's dense output holds this many
+steps (about 7 MB for the single-DOF state, 44 MB for the six-DOF one). NASA-ART takes about
+120 steps a cycle at 3000 rpm and 900 at 300 rpm; a march from rest at a few rpm needs more."""
+
+
 def steps_per_cycle(max_steps: int, cycles: int) -> int:
-    """The per-cycle step limit of a march allowed ``max_steps`` in all: twice the mean."""
-    return max(1000, -(-2 * max_steps // cycles))
+    """The per-cycle step limit of a march allowed ``max_steps`` in all: twice the mean, at most
+    :data:`MAX_CYCLE_STEPS`."""
+    return min(max(1000, -(-2 * max_steps // cycles)), MAX_CYCLE_STEPS)
 
 
 @stored_jit(label="the time march")
