@@ -155,6 +155,25 @@ def test_tip_relief_lowers_load_near_the_tip(pf):
     assert float(plain.pair_loads(tau)[1, 2]) > float(relieved.pair_loads(tau)[1, 2])
 
 
+@pytest.mark.parametrize("torque_factor", [0.05, 10.0])
+def test_kink_search_does_not_depend_on_its_first_scan(pf, monkeypatch, torque_factor):
+    """The load-onset kinks from a first scan of 1025 phases are those of 4097 (to round-off),
+    each once in [0, 1): one at the cycle's start is 0, not also 1 - 1e-16."""
+    from gearjax.stiffness import ltca as ltca_module
+
+    pair = pf.pair
+    relief = tuple(TipRelief(jnp.asarray(15e-6), jnp.asarray(pair.tip_radii[i] - 0.6e-3), 1)
+                   for i in (0, 1))
+    found = {}
+    for scan in (4097, 1025):
+        monkeypatch.setattr(ltca_module, "KINK_SCAN", scan)
+        found[scan] = np.asarray(LoadedContact(pair, PotentialEnergy(pair),
+                                               torque_factor * pf.input_torque, relief).kinks)
+    assert found[1025].shape == found[4097].shape
+    np.testing.assert_allclose(found[1025], found[4097], rtol=0, atol=1e-12)
+    assert np.all((found[1025] >= 0) & (found[1025] < 1 - 1e-12))
+
+
 def test_pair_curve_table_round_trip(tmp_path, pair):
     pe = PotentialEnergy(pair)
     u = np.linspace(0, float(pair.contact_ratio), 60)

@@ -120,6 +120,12 @@ FORMS = ("secant", "tangent")
 """How the LTCA's stiffness is handed to the dynamics."""
 
 
+KINK_SCAN = 1025
+"""Phases of the first scan for pairs starting or stopping to carry load: brackets of 1/1024
+cycle, each refined to round-off (a slot's two transitions lie more than half a cycle apart;
+4097 phases found the same kinks on every model compared, in 14 compiled calls, not 26)."""
+
+
 class LoadedContact(StiffnessModel):
     """LTCA stiffness ``k_j = N_j / eps_l`` at one torque, with relief and early contact.
 
@@ -225,7 +231,7 @@ class LoadedContact(StiffnessModel):
         splits every bracket into as many pieces as the chunk allows, so about ten calls
         place all kinks instead of the 52 of a bisection."""
         model = self.evaluation_model()
-        tau = np.linspace(0.0, 1.0, 4097)
+        tau = np.linspace(0.0, 1.0, KINK_SCAN)
         on = evaluate_prepared(model, tau) > 0
         rows, slots = np.nonzero(on[1:] != on[:-1])
         lo, hi = tau[rows], tau[rows + 1]
@@ -243,7 +249,8 @@ class LoadedContact(StiffnessModel):
             first = np.where(changed.any(1), changed.argmax(1), per)  # first point past it
             lo = np.where(first > 0, t[brackets, np.maximum(first - 1, 0)], lo)
             hi = np.where(first < per, t[brackets, np.minimum(first, per - 1)], hi)
-        kinks = {float(x) % 1.0 for x in 0.5 * (lo + hi)}
+        # (a kink at the cycle's start is found at 0 or at 1 - 1e-16: one phase, 0)
+        kinks = {x if x < 1.0 - 1e-12 else 0.0 for x in (float(v) % 1.0 for v in 0.5 * (lo + hi))}
         # the base curve is held constant outside the path (a kink at entry and exit), and tip
         # relief starts with a kink (linear) or a curvature jump (parabolic)
         p = self.pair
