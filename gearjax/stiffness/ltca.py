@@ -123,7 +123,7 @@ FORMS = ("secant", "tangent")
 KINK_SCAN = 1025
 """Phases of the first scan for pairs starting or stopping to carry load: brackets of 1/1024
 cycle, each refined to round-off (a slot's two transitions lie more than half a cycle apart;
-4097 phases found the same kinks on every model compared, in 14 compiled calls, not 26)."""
+4097 phases found the same kinks on every model compared; NASA-ART: 12 compiled calls, not 24)."""
 
 
 class LoadedContact(StiffnessModel):
