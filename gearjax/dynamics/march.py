@@ -102,14 +102,15 @@ def march(model: DTEModel, op: Operating, cycles: int = 60, samples_per_cycle: i
 
 
 def cycles_dense(term, solver, y0, args, cycles: int, samples_per_cycle: int, period,
-                 controller, steps_per_cycle: int):
+                 controller, cycle_steps: int):
     """Integrate ``cycles`` cycles of length ``period`` (may be traced), one
     ``diffrax.diffeqsolve`` per cycle, each sampled at ``samples_per_cycle`` points from its
     dense output: ``(states (cycles * samples_per_cycle + 1, n), all cycles succeeded, steps)``.
 
     (``diffrax.SaveAt(ts=...)`` checks its save times at run time, a host callback, because
     they are traced: no compilation cache keeps such a program, so each run compiled it anew.)
-    Jittable; ``cycles``, ``samples_per_cycle`` and ``steps_per_cycle`` static."""
+    ``cycle_steps``: the most steps a cycle may take. Jittable; ``cycles``,
+    ``samples_per_cycle`` and ``cycle_steps`` static."""
     import diffrax
 
     frac = jnp.arange(1, samples_per_cycle + 1) / samples_per_cycle
@@ -120,7 +121,7 @@ def cycles_dense(term, solver, y0, args, cycles: int, samples_per_cycle: int, pe
         t0 = k * period
         sol = diffrax.diffeqsolve(term, solver, t0=t0, t1=(k + 1) * period, dt0=None, y0=y,
                                   args=args, saveat=diffrax.SaveAt(t1=True, dense=True),
-                                  stepsize_controller=controller, max_steps=steps_per_cycle,
+                                  stepsize_controller=controller, max_steps=cycle_steps,
                                   throw=False)
         end = sol.ys[0]
         ys = jax.vmap(sol.evaluate)(t0 + frac[:-1] * period)
