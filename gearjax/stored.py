@@ -23,6 +23,10 @@ The store is on where the compilation cache is on (the CLI, unless ``--no-cache`
 after :func:`gearjax.enable_compilation_cache`), in ``cache_dir("programs")``;
 ``gearjax cache clear`` empties it.
 
+A program that can be keyed but not exported runs as the plain jit (traced in every run);
+``GEARJAX_STORE_STRICT=1`` makes that an error (:class:`NotStorableError`), as the test suite
+does, so that a change that makes a solver's program unstorable fails the tests.
+
 A first call that traces and compiles (nothing stored for it yet, or no store) and takes
 longer than :data:`NOTICE_AFTER` seconds is announced through :func:`set_notice`'s callback:
 ``compiling the nonlinear sweep's speed scan ...`` when it passes that time, and how long it
@@ -332,7 +336,10 @@ def _export(fun: Callable, args, leaves: list, key: str):
     try:
         exported = export.export(jax.jit(flat))(*leaves)
         data = exported.serialize()
-    except Exception:
+    except Exception as exc:
+        if os.environ.get("GEARJAX_STORE_STRICT") == "1":
+            raise NotStorableError(f"{fun.__module__}.{fun.__qualname__}: its traced program "
+                                   f"cannot be stored ({type(exc).__name__}: {exc})") from exc
         return None
     try:
         _folder.mkdir(parents=True, exist_ok=True)
@@ -347,6 +354,13 @@ def _export(fun: Callable, args, leaves: list, key: str):
 
 class _NotStorable(Exception):
     pass
+
+
+class NotStorableError(RuntimeError):
+    """With ``GEARJAX_STORE_STRICT=1`` (the test suite sets it): a program of gearjax's own
+    that could be keyed but not exported (a host callback, or a custom call without
+    ``jax.export``'s compatibility guarantee, such as a LAPACK QR). Without it such a program
+    runs as the plain ``filter_jit``, traced and compiled in every run: silently slow."""
 
 
 def _describe(tree, arrays: list):

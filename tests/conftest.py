@@ -8,6 +8,9 @@ import pytest
 # two workers have the cores already, so CLI subprocesses keep one device and share their
 # programs with the in-process tests (tests that want more devices say so)
 os.environ.setdefault("JAX_NUM_CPU_DEVICES", "1")
+# a program of gearjax's own that cannot be stored (a host callback, a LAPACK QR) fails the
+# test that runs it, here and in the CLI subprocesses (gearjax.stored.NotStorableError)
+os.environ.setdefault("GEARJAX_STORE_STRICT", "1")
 
 jax.config.update("jax_enable_x64", True)
 

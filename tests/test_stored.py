@@ -46,6 +46,14 @@ def _slowly_traced(a, x):
 _slowly_traced.__module__ = "gearjax.tests_stand_in"
 
 
+def _with_callback(a, x):
+    jax.debug.callback(lambda v: None, x)  # a host callback: jax.export refuses it
+    return a * x
+
+
+_with_callback.__module__ = "gearjax.tests_stand_in"
+
+
 def _same(a, b):
     assert jax.tree_util.tree_structure(a) == jax.tree_util.tree_structure(b)
     for x, y in zip(jax.tree_util.tree_leaves(a), jax.tree_util.tree_leaves(b), strict=True):
@@ -125,6 +133,19 @@ def test_what_cannot_be_keyed_is_traced(pair, store):
     assert not list(store.iterdir())
     sums(model, x)  # a concrete call with gearjax's own types is stored
     assert len(list(store.glob("*.jaxexport"))) == 1
+
+
+def test_a_program_that_cannot_be_stored(store, monkeypatch):
+    """A host callback cannot be exported: the plain jit runs (the right result, nothing
+    stored), or, with GEARJAX_STORE_STRICT=1 (as in this suite), the call says so."""
+    f = stored.stored_jit(_with_callback)
+    x = jnp.linspace(0.0, 1.0, 5)
+    with pytest.raises(stored.NotStorableError, match="_with_callback.*cannot be stored"):
+        f(jnp.asarray(2.0), x)
+    monkeypatch.setenv("GEARJAX_STORE_STRICT", "0")
+    stored._loaded.clear()
+    np.testing.assert_array_equal(f(jnp.asarray(2.0), x), 2.0 * x)
+    assert not list(store.glob("*.jaxexport"))
 
 
 def test_a_damaged_store_is_traced_again(pair, store, monkeypatch):
