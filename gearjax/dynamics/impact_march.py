@@ -61,6 +61,9 @@ def _events(model: NonlinearModel):
                          direction=False)
 
 
+DT_MIN = 1e-12
+"""The smallest step (mesh cycles) of the event march; a step this short is taken as it is."""
+
 MAX_STEPS = 16_384
 """Steps a segment (at most one mesh cycle) may take: its dense output holds this many."""
 
@@ -82,8 +85,13 @@ def march_segments(model: NonlinearModel, p: Params, y0, ts, jump_ts, *, window:
 
     term = diffrax.ODETerm(_field(model))
     event = _events(model)
+    # dtmin: a step of 1e-12 of a cycle is taken whatever its error estimate, so a jump of the
+    # field a round-off away from its declared phase cannot shrink the steps without end (at
+    # low speeds, quasi-static, it did: no progress until max_steps); normal steps are far
+    # larger, and their results are unchanged
     controller = diffrax.ClipStepSizeController(
-        diffrax.PIDController(rtol=rtol, atol=atol, pcoeff=0.4, icoeff=0.3), jump_ts=jump_ts)
+        diffrax.PIDController(rtol=rtol, atol=atol, pcoeff=0.4, icoeff=0.3, dtmin=DT_MIN),
+        jump_ts=jump_ts)
     t_end = ts[-1]
     out0 = jnp.full(ts.shape + (2,), jnp.nan).at[0].set(y0)
     last = max(ts.shape[0] - window, 0)
