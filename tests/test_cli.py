@@ -105,6 +105,17 @@ def test_simulate_march_cli(tmp_path, capsys):
     assert summary["method"] == "march"
 
 
+def test_quasi_static_event_march(capsys):
+    """At 100 rpm (quasi-static: hundreds of natural periods per mesh cycle) the nonlinear
+    event march once shrank its steps without end at a declared jump phase and failed; its
+    smallest step (impact_march.DT_MIN) lets it through, one segment per cycle."""
+    assert main(["simulate", "--preset", "nasa-art", "--speed-rpm", "100", "--mu", "0.1",
+                 "--method", "march", "--cycles", "5",
+                 "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["segments"] == 5 and summary["dte_min_m"] > 0
+
+
 def test_sweep_cli_small(tmp_path, capsys):
     out = tmp_path / "run"
     assert main(["sweep", "--speed-rpm", "2000:6000:500", "--mu", "0,0.1", "--out", str(out),
