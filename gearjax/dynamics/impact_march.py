@@ -21,7 +21,7 @@ import numpy as np
 
 from ..stored import stored_jit
 from .contact import NonlinearModel, Params, params, region_coefficients, sides, switches
-from .march import MarchResult, SolverError
+from .march import MarchResult, SolverError, sample_grid
 from .model import Operating, check_operating
 
 
@@ -171,12 +171,8 @@ def march_nonlinear(model: NonlinearModel, op: Operating, cycles: int = 60,
 
 
 def time_grid(model: NonlinearModel, cycles: int, samples_per_cycle: int):
-    """Output phases and the known jump phases inside ``(0, cycles)``."""
-    jumps = np.array(model.jump_phases())
-    jump_ts = np.sort(np.concatenate([k + jumps for k in range(cycles + 1)]))
-    jump_ts = jump_ts[(jump_ts > 0) & (jump_ts < cycles)]
-    ts = np.arange(cycles * samples_per_cycle + 1) / samples_per_cycle
-    return ts, jump_ts
+    """Output phases and the known jump phases inside ``(0, cycles)`` (drive and back side)."""
+    return sample_grid(model.jump_phases(), cycles, samples_per_cycle)
 
 
 @eqx.filter_jit

@@ -87,10 +87,7 @@ def march(model: DTEModel, op: Operating, cycles: int = 60, samples_per_cycle: i
     else:
         d0, v0 = (jnp.asarray(x) for x in initial_state)
         y0 = jnp.stack([d0 / xs, v0 * tc / xs])
-    jumps = np.array(model.jump_phases())
-    jump_ts = np.sort(np.concatenate([k + jumps for k in range(cycles + 1)]))
-    jump_ts = jump_ts[(jump_ts > 0) & (jump_ts < cycles)]
-    ts = np.arange(cycles * samples_per_cycle + 1) / samples_per_cycle
+    ts, jump_ts = sample_grid(model.jump_phases(), cycles, samples_per_cycle)
     args = (model.frequency_ratio(op.speed), op.mu, op.zeta, 1.0 / xs, op.speed, op.torque)
     ys, ok, steps = _solve(model, y0, args, cycles, samples_per_cycle, jnp.asarray(jump_ts),
                            rtol, atol, solver or diffrax.Dopri8(), max_steps)
@@ -101,18 +98,32 @@ def march(model: DTEModel, op: Operating, cycles: int = 60, samples_per_cycle: i
                        dte_rate=ys[:, 1] * xs / tc, num_steps=steps)
 
 
-def cycles_dense(term, solver, y0, args, cycles: int, samples_per_cycle: int, period,
-                 controller, cycle_steps: int):
+def sample_grid(jumps, cycles: int, samples_per_cycle: int):
+    """``(ts, jump_ts)``: the output phases ``k / M`` over ``cycles`` mesh cycles and the known
+    jump phases (``jumps`` within one cycle) inside ``(0, cycles)``."""
+    jumps = np.asarray(jumps, dtype=float)
+    jump_ts = np.sort(np.concatenate([k + jumps for k in range(cycles + 1)]))
+    jump_ts = jump_ts[(jump_ts > 0) & (jump_ts < cycles)]
+    return np.arange(cycles * samples_per_cycle + 1) / samples_per_cycle, jump_ts
+
+
+def cycles_dense(term, solver, y0, args, cycles: int, samples_per_cycle: int, period, jump_ts,
+                 rtol, atol, max_steps: int):
     """Integrate ``cycles`` cycles of length ``period`` (may be traced), one
-    ``diffrax.diffeqsolve`` per cycle, each sampled at ``samples_per_cycle`` points from its
-    dense output: ``(states (cycles * samples_per_cycle + 1, n), all cycles succeeded, steps)``.
+    ``diffrax.diffeqsolve`` per cycle with a PID controller stepping to every ``jump_ts``,
+    each cycle sampled at ``samples_per_cycle`` points from its dense output:
+    ``(states (cycles * samples_per_cycle + 1, n), all cycles succeeded, steps)``.
 
     (``diffrax.SaveAt(ts=...)`` checks its save times at run time, a host callback, because
     they are traced: no compilation cache keeps such a program, so each run compiled it anew.)
-    ``cycle_steps``: the most steps a cycle may take. Jittable; ``cycles``,
-    ``samples_per_cycle`` and ``cycle_steps`` static."""
+    ``max_steps``: the whole march's budget (:func:`steps_per_cycle`). Jittable; ``cycles``,
+    ``samples_per_cycle`` and ``max_steps`` static. (The controller is built here, inside the
+    caller's program: its norm, a function, has no stable text for the program store's key.)"""
     import diffrax
 
+    controller = diffrax.ClipStepSizeController(
+        diffrax.PIDController(rtol=rtol, atol=atol, pcoeff=0.4, icoeff=0.3), jump_ts=jump_ts)
+    cycle_steps = steps_per_cycle(max_steps, cycles)
     frac = jnp.arange(1, samples_per_cycle + 1) / samples_per_cycle
     out0 = jnp.zeros((cycles * samples_per_cycle + 1,) + jnp.shape(y0)).at[0].set(y0)
 
@@ -154,8 +165,5 @@ def _solve(model, y0, args, cycles: int, samples_per_cycle: int, jump_ts, rtol, 
            max_steps: int):
     import diffrax
 
-    controller = diffrax.ClipStepSizeController(
-        diffrax.PIDController(rtol=rtol, atol=atol, pcoeff=0.4, icoeff=0.3), jump_ts=jump_ts)
     return cycles_dense(diffrax.ODETerm(_vector_field(model)), solver, y0, args, cycles,
-                        samples_per_cycle, 1.0, controller,
-                        steps_per_cycle(max_steps, cycles))
+                        samples_per_cycle, 1.0, jump_ts, rtol, atol, max_steps)

@@ -320,8 +320,7 @@ def eigen_rate(model: SixDOFModel, speeds, mu=0.0, zeta=0.0) -> float:
     bound = 1.0 if model.mesh.friction.is_constant else float(model.mesh.friction.bound)
     for m in {float(np.min(mu)) * bound, float(np.max(mu)) * bound}:
         for z in {float(np.min(zeta)), float(np.max(zeta))}:
-            op = Operating(*(jnp.asarray(v, dtype=float) for v in (slowest, 1.0, m, z)))
-            a = np.asarray(_system_matrices(model, taus, op))
+            a = np.asarray(_system_matrices(model, taus, Operating(slowest, 1.0, m, z)))
             rate = max(rate, float(np.max(np.abs(np.linalg.eigvals(a)))))
     return rate
 

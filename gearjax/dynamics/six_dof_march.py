@@ -9,7 +9,7 @@ from jaxtyping import Array
 
 from ..errors import GearInputError, SolverError
 from ..stored import stored_jit
-from .march import MarchResult, cycles_dense, steps_per_cycle
+from .march import MarchResult, cycles_dense, sample_grid, steps_per_cycle
 from .model import Operating, check_operating, friction_signs
 from .six_dof import SixDOFModel
 
@@ -66,10 +66,8 @@ def march_6dof(model: SixDOFModel, op: Operating, cycles: int = 80, samples_per_
     t0 = model.mesh.slot_terms(jnp.asarray(0.0))
     delta0 = pair.transmitted_load(op.torque) / jnp.sum(t0["k"])
     y0 = jnp.zeros(12).at[0].set(delta0 / pair.base_radii[0])
-    jumps = np.array(model.mesh.jump_phases())
-    jump_ts = np.sort(np.concatenate([k + jumps for k in range(cycles + 1)]))
-    jump_ts = jump_ts[(jump_ts > 0) & (jump_ts < cycles)] * float(tc)
-    ts = np.arange(cycles * samples_per_cycle + 1) / samples_per_cycle * float(tc)
+    ts, jump_ts = (x * float(tc) for x in sample_grid(model.mesh.jump_phases(), cycles,
+                                                        samples_per_cycle))
     scale = float(delta0)
     y, ok, steps = _march(model, y0, (tc, op.torque, op.mu, op.zeta, op.speed), cycles,
                           samples_per_cycle, jnp.asarray(jump_ts), rtol,  # (atol an array:
@@ -91,25 +89,14 @@ def _march(model, y0, args, cycles: int, samples_per_cycle: int, jump_ts, rtol, 
            max_steps: int):
     import diffrax
 
-    controller = diffrax.ClipStepSizeController(  # (built here: its norm, a function, has no
-        # stable text for the program store's key)
-        diffrax.PIDController(rtol=rtol, atol=atol, pcoeff=0.4, icoeff=0.3), jump_ts=jump_ts)
     return cycles_dense(diffrax.ODETerm(six_dof_field(model)), diffrax.Dopri8(), y0, args,
-                        cycles, samples_per_cycle, args[0], controller,
-                        steps_per_cycle(max_steps, cycles))
-
-
-def march_histories(model: SixDOFModel, op: Operating, phase, y) -> dict[str, Array]:
-    """The histories of :func:`responses` from marched physical states ``y`` (``(T, 12)``, the
-    order of :func:`six_dof_field`) at mesh phases ``phase`` (one compiled program; the
-    operating values are its inputs)."""
-    op = Operating(*(jnp.asarray(v, dtype=float) for v in (op.speed, op.torque, op.mu,
-                                                            op.zeta)))
-    return _histories(model, op, jnp.asarray(phase), jnp.asarray(y))
+                        cycles, samples_per_cycle, args[0], jump_ts, rtol, atol, max_steps)
 
 
 @stored_jit(label="the six-DOF march's histories")
-def _histories(model: SixDOFModel, op: Operating, phase, y) -> dict[str, Array]:
+def march_histories(model: SixDOFModel, op: Operating, phase, y) -> dict[str, Array]:
+    """The histories of :func:`responses` from marched physical states ``y`` (``(T, 12)``, the
+    order of :func:`six_dof_field`) at mesh phases ``phase`` (one compiled program)."""
     from .post import pair_forces
 
     b = model.bearings

@@ -13,10 +13,9 @@ Friction on the whole normal load only (the physical form).
 from __future__ import annotations
 
 import jax.numpy as jnp
-import numpy as np
 
 from ..stored import stored_jit
-from .march import MarchResult, SolverError, cycles_dense, steps_per_cycle
+from .march import MarchResult, SolverError, cycles_dense, sample_grid, steps_per_cycle
 from .model import DTEModel, Operating, check_operating, require_coulomb
 
 
@@ -56,10 +55,8 @@ def march_two_dof(model: DTEModel, op: Operating, cycles: int = 60,
     delta0 = pair.transmitted_load(op.torque) / jnp.sum(
         (1 - op.mu * t0["sigma_beta"]) * t0["k"])
     y0 = jnp.stack([delta0 / pair.base_radii[0], 0.0, 0.0, 0.0])
-    jumps = np.array(model.jump_phases())
-    jump_ts = np.sort(np.concatenate([k + jumps for k in range(cycles + 1)]))
-    jump_ts = jump_ts[(jump_ts > 0) & (jump_ts < cycles)] * float(tc)
-    ts = np.arange(cycles * samples_per_cycle + 1) / samples_per_cycle * float(tc)
+    ts, jump_ts = (x * float(tc) for x in sample_grid(model.jump_phases(), cycles,
+                                                        samples_per_cycle))
     scale = float(delta0 / pair.base_radii[0])
     ys, ok, steps = _solve(model, y0, (tc, op.torque, op.mu, op.zeta), cycles,
                            samples_per_cycle, jnp.asarray(jump_ts), rtol,
@@ -79,8 +76,5 @@ def _solve(model, y0, args, cycles: int, samples_per_cycle: int, jump_ts, rtol, 
            max_steps: int):
     import diffrax
 
-    controller = diffrax.ClipStepSizeController(
-        diffrax.PIDController(rtol=rtol, atol=atol, pcoeff=0.4, icoeff=0.3), jump_ts=jump_ts)
     return cycles_dense(diffrax.ODETerm(two_dof_field(model)), diffrax.Dopri8(), y0, args,
-                        cycles, samples_per_cycle, args[0], controller,
-                        steps_per_cycle(max_steps, cycles))
+                        cycles, samples_per_cycle, args[0], jump_ts, rtol, atol, max_steps)
