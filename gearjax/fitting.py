@@ -73,15 +73,21 @@ STEP_LEFT = 1e-3
 still left is below this many standard errors (:func:`_step_left`)."""
 
 
+def _irls_weights(r, loss: str) -> np.ndarray:
+    """The row weights of the Gauss-Newton model of ``loss`` at residuals ``r``: the Huber
+    weights ``psi(r) / r`` (iteratively reweighted least squares), ones for ``l2``."""
+    if loss == "huber":
+        return np.minimum(1.0, HUBER_DELTA / np.maximum(np.abs(r), 1e-300))
+    return np.ones_like(r)
+
+
 def _step_left(r, jac, loss: str, noise_floor: float) -> float:
     """The Gauss-Newton (for Huber: IRLS) step still left from the point of the residuals
     ``r`` and their Jacobian ``jac``, in standard errors: ``sqrt(g^T H^+ g / s^2)``, ``s^2``
     the residual variance (at least ``noise_floor^2``). Free of the parameters' and the
     residuals' scales, where a gradient norm is not."""
     r, jac = np.asarray(r), np.asarray(jac)
-    w = np.ones_like(r)
-    if loss == "huber":  # psi(r) = w r, the IRLS weights as in _statistics
-        w = np.minimum(1.0, HUBER_DELTA / np.maximum(np.abs(r), 1e-300))
+    w = _irls_weights(r, loss)  # psi(r) = w r
     g = jac.T @ (w * r)
     h = jac.T @ (w[:, None] * jac)
     s2 = max(float(w * r @ r) / max(jac.shape[0] - jac.shape[1], 1), noise_floor**2)
@@ -169,7 +175,7 @@ def _statistics(r, jac, loss: str, fit, est: dict, nuisances: str, data: str):
     ``jac``) and the identifiability warnings: ``(cov, std, warnings)``."""
     dof = max(jac.shape[0] - jac.shape[1], 1)
     if loss == "huber":  # IRLS: Huber weights psi(r)/r on the rows
-        w = np.sqrt(np.minimum(1.0, HUBER_DELTA / np.maximum(np.abs(r), 1e-300)))
+        w = np.sqrt(_irls_weights(r, loss))
         r, jac = r * w, jac * w[:, None]
     s2 = float(r @ r) / dof
     jtj = jac.T @ jac
