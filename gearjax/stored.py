@@ -337,7 +337,7 @@ def _export(fun: Callable, args, leaves: list, key: str):
         exported = export.export(jax.jit(flat))(*leaves)
         data = exported.serialize()
     except Exception as exc:
-        if os.environ.get("GEARJAX_STORE_STRICT") == "1":
+        if os.environ.get(STRICT_ENVIRONMENT, "").strip() == "1":
             raise NotStorableError(f"{fun.__module__}.{fun.__qualname__}: its traced program "
                                    f"cannot be stored ({type(exc).__name__}: {exc})") from exc
         return None
@@ -354,6 +354,11 @@ def _export(fun: Callable, args, leaves: list, key: str):
 
 class _NotStorable(Exception):
     pass
+
+
+STRICT_ENVIRONMENT = "GEARJAX_STORE_STRICT"
+"""1: a program that cannot be stored is an error (:class:`NotStorableError`); 0 or unset: it
+runs as the plain jit."""
 
 
 class NotStorableError(RuntimeError):

@@ -274,6 +274,18 @@ def test_bad_notice_settings_are_refused(name, value, monkeypatch, capsys):
         "must be 1 (show), 0 (hide) or unset (shown on a terminal)")]
 
 
+@pytest.mark.parametrize("value", ["yes", "2"])
+def test_a_bad_store_strict_setting_is_refused(value, monkeypatch, capsys, tmp_path):
+    monkeypatch.setenv("GEARJAX_STORE_STRICT", value)
+    out = tmp_path / "k.csv"
+    assert main(["stiffness", "--preset", "nasa-art", "--model", "ideal", "--out",
+                 str(out)]) == 2
+    err = [line for line in capsys.readouterr().err.splitlines() if "warning" not in line]
+    assert err == [f"gearjax: error: GEARJAX_STORE_STRICT = '{value}': must be 1 (a program "
+                   "that cannot be stored is an error), 0 or unset (it runs unstored)"]
+    assert not out.exists()
+
+
 def test_older_fusion_emitters_only_where_safe():
     """XLA_FLAGS gains the older CPU fusion emitters for a tested jaxlib, keeping the user's
     own flags; not for another jaxlib (XLA aborts on a flag it does not know), not where the

@@ -107,6 +107,12 @@ def _check_cache_limit() -> None:
                  f"may hold (0: no limit; unset: {DEFAULT_LIMIT_MB})")
 
 
+def _check_store_strict() -> None:
+    """``GEARJAX_STORE_STRICT`` (:mod:`gearjax.stored`) is 0, 1 or unset."""
+    _environment(stored.STRICT_ENVIRONMENT, lambda v: v in ("0", "1"), "must be 1 (a program "
+                 "that cannot be stored is an error), 0 or unset (it runs unstored)")
+
+
 def _notices_wanted(args) -> bool:
     """Compile notices on a terminal (not with ``--quiet``); ``GEARJAX_COMPILE_NOTICES=1``
     or ``0`` decides instead where set (a log file, a pipe: stderr then stays the error line
@@ -135,6 +141,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         _check_xla_choice()
         _check_cache_limit()
+        _check_store_strict()
         parser = build_parser()
         args, extra = parser.parse_known_args(argv)
         if extra:  # name the command's own help, not the program's
