@@ -24,7 +24,8 @@ Layout (``README.md`` gives the full key list)::
                 polyglycol-water-soluble): the lubricated friction laws (--friction-law)
 
 Each dimensional value is a string with units (:mod:`gearjax.units`), or a bare number in SI
-units.
+units. This module holds the layout, the loaders and :class:`PairFile`;
+:mod:`gearjax.gearfile_sections` reads one value, one section and each optional part.
 """
 
 from __future__ import annotations
@@ -36,11 +37,11 @@ from pathlib import Path
 
 import jax.numpy as jnp
 
+from . import gearfile_sections as sections
 from .design import make_pair
 from .errors import GearInputError
 from .geometry import GearPair
-from .reading import check_length, read_text
-from .units import parse_quantity
+from .reading import read_text
 
 _GEAR_KEYS = {
     "teeth": None,
@@ -60,11 +61,7 @@ _BEARING_KEYS = {"bearing_stiffness_loa": "stiffness", "bearing_stiffness_oloa":
 """Optional per-gear keys of the six-DOF model (with ``mass``)."""
 _ERROR_KEYS = ("pitch_errors", "runout", "runout_phase")
 """Optional per-gear keys of the tooth errors (:mod:`gearjax.dynamics.hunting`)."""
-_RELIEF_SHAPES = {"linear": 1, "parabolic": 2}
 _SECTIONS = {"name", "mesh", "pinion", "gear", "material", "operating", "lubricant"}
-_LUBRICANT_KEYS = {"viscosity": "viscosity", "pressure_viscosity": "inverse_pressure",
-                   "roughness": "length", "roughness_pinion": "length",
-                   "roughness_gear": "length", "oil_type": None}
 
 
 @dataclass(frozen=True)
@@ -187,56 +184,6 @@ def load_pair(path: str | Path) -> PairFile:
         raise
 
 
-_RANGES = {
-    "length": (1e-6, 100.0, "m"),
-    "inverse_length": (1e-2, 1e6, "1/m"),
-    "inertia": (1e-15, 1e8, "kg m^2"),
-    "pressure": (1e6, 1e13, "Pa"),
-    "mass": (1e-9, 1e7, "kg"),
-    "density": (10.0, 1e5, "kg/m^3"),
-    "torque": (1e-6, 1e9, "N m"),
-    "stiffness": (1e3, 1e16, "N/m"),
-    "damping": (1e-6, 1e10, "N s/m"),
-}
-"""Physically sensible magnitudes of gear-file values (SI): from a watch gear to a mill gear.
-Values outside are refused before any work, so a typo cannot ask for terabytes."""
-
-
-def _value(key: str, raw, dimension: str) -> float:
-    """One gear-file value: a number or a quantity string of sensible length and magnitude."""
-    if isinstance(raw, str):
-        check_length(key, raw)
-    value = parse_quantity(key, raw, dimension)
-    lo, hi, unit = _RANGES.get(dimension, (None, None, ""))
-    if lo is not None and value != 0 and not lo <= abs(value) <= hi:
-        raise GearInputError(key, raw, f"is outside the physical range {lo:g} ... {hi:g} {unit}")
-    return value
-
-
-def _section(data: dict, name: str, required: bool = True) -> dict:
-    if name not in data:
-        if required:
-            raise GearInputError(name, None, f"missing section [{name}]")
-        return {}
-    section = data[name]
-    if not isinstance(section, dict):
-        raise GearInputError(name, section, f"must be a table [{name}]")
-    return section
-
-
-def _no_unknown(prefix: str, section: dict, allowed: set[str]) -> None:
-    for key in section:
-        if key not in allowed:
-            raise GearInputError(f"{prefix}.{key}", section[key],
-                                 f"unknown key; allowed: {', '.join(sorted(allowed))}")
-
-
-def _required(prefix: str, section: dict, key: str):
-    if key not in section:
-        raise GearInputError(f"{prefix}.{key}", None, "missing required key")
-    return section[key]
-
-
 def parse_pair(data: dict, source: str = "", default_name: str = "gear pair") -> PairFile:
     """Build a validated pair from the parsed TOML dict of a gear file."""
     for key in data:
@@ -247,51 +194,51 @@ def parse_pair(data: dict, source: str = "", default_name: str = "gear pair") ->
     if not isinstance(name, str):
         raise GearInputError("name", name, "must be a string")
 
-    mesh = _section(data, "mesh")
-    _no_unknown("mesh", mesh, {"diametral_pitch", "module", "pressure_angle", "center_distance",
-                               "backlash", "transmission_error"})
+    mesh = sections.section(data, "mesh")
+    sections.no_unknown("mesh", mesh, {"diametral_pitch", "module", "pressure_angle",
+                                        "center_distance", "backlash", "transmission_error"})
     if ("module" in mesh) == ("diametral_pitch" in mesh):
         raise GearInputError("mesh.module", mesh.get("module"),
                              "give exactly one of mesh.module or mesh.diametral_pitch")
     if "module" in mesh:
-        module = _value("mesh.module", mesh["module"], "length")
+        module = sections.value("mesh.module", mesh["module"], "length")
     else:
-        pitch = _value("mesh.diametral_pitch", mesh["diametral_pitch"], "inverse_length")
+        pitch = sections.value("mesh.diametral_pitch", mesh["diametral_pitch"], "inverse_length")
         if pitch <= 0:
             raise GearInputError("mesh.diametral_pitch", mesh["diametral_pitch"],
                                  "must be greater than zero")
         module = 1.0 / pitch
-    pressure_angle = _value("mesh.pressure_angle",
-                                    _required("mesh", mesh, "pressure_angle"), "angle")
+    pressure_angle = sections.value("mesh.pressure_angle",
+                                    sections.required("mesh", mesh, "pressure_angle"), "angle")
     center_distance = None
     if "center_distance" in mesh:
-        center_distance = _value("mesh.center_distance", mesh["center_distance"], "length")
+        center_distance = sections.value("mesh.center_distance", mesh["center_distance"], "length")
 
     backlash_loa = None
     if "backlash" in mesh:
-        backlash_loa = _value("mesh.backlash", mesh["backlash"], "length")
+        backlash_loa = sections.value("mesh.backlash", mesh["backlash"], "length")
         if not backlash_loa >= 0:
             raise GearInputError("mesh.backlash", mesh["backlash"], "must be >= 0 (normal "
                                  "backlash along the line of action)")
 
     gears, relief, supports, errors = {}, {}, {}, {}
     for label in ("pinion", "gear"):
-        section = _section(data, label)
-        _no_unknown(label, section, set(_GEAR_KEYS) | set(_GEAR_OPTIONAL) | set(_BEARING_KEYS)
-                    | set(_ERROR_KEYS))
-        tooth_errors = _tooth_errors(label, section, source)
+        section = sections.section(data, label)
+        sections.no_unknown(label, section, set(_GEAR_KEYS) | set(_GEAR_OPTIONAL)
+                            | set(_BEARING_KEYS) | set(_ERROR_KEYS))
+        tooth_errors = sections.tooth_errors(label, section, source)
         if tooth_errors:
             errors[label] = tooth_errors
         values = {}
         for key, dim in _GEAR_KEYS.items():
-            raw = _required(label, section, key)
+            raw = sections.required(label, section, key)
             if dim is None and (isinstance(raw, bool) or not isinstance(raw, (int, float, str))):
                 raise GearInputError(f"{label}.{key}", raw, "must be a whole number, e.g. 25")
-            values[key] = raw if dim is None else _value(f"{label}.{key}", raw, dim)
+            values[key] = raw if dim is None else sections.value(f"{label}.{key}", raw, dim)
         for key, dim in _GEAR_OPTIONAL.items():
             if key in section and dim is not None:
-                values[key] = _value(f"{label}.{key}", section[key], dim)
-        sup = {key: _value(f"{label}.{key}", section[key], dim)
+                values[key] = sections.value(f"{label}.{key}", section[key], dim)
+        sup = {key: sections.value(f"{label}.{key}", section[key], dim)
                for key, dim in _BEARING_KEYS.items() if key in section}
         if "bearing_damping_ratio" in sup and not 0 <= sup["bearing_damping_ratio"] <= 10:
             raise GearInputError(f"{label}.bearing_damping_ratio", section[
@@ -304,30 +251,32 @@ def parse_pair(data: dict, source: str = "", default_name: str = "gear pair") ->
         if "mass" in values:  # the torsional model uses the inertia; the six-DOF one the mass
             sup["mass"] = values.pop("mass")
         supports[label] = sup
-        relief[label] = _relief(label, section, values)
+        relief[label] = sections.relief(label, section, values)
         gears[label] = values
 
-    material = _section(data, "material")
-    _no_unknown("material", material, {"youngs_modulus", "poisson_ratio", "density",
+    material = sections.section(data, "material")
+    sections.no_unknown("material", material, {"youngs_modulus", "poisson_ratio", "density",
                                        "tooth_elasticity"})
     elasticity = material.get("tooth_elasticity", "auto")
-    youngs = _value("material.youngs_modulus",
-                            _required("material", material, "youngs_modulus"), "pressure")
-    poisson = _value("material.poisson_ratio",
-                             _required("material", material, "poisson_ratio"), "dimensionless")
+    youngs = sections.value("material.youngs_modulus",
+                            sections.required("material", material, "youngs_modulus"),
+                            "pressure")
+    poisson = sections.value("material.poisson_ratio",
+                             sections.required("material", material, "poisson_ratio"),
+                             "dimensionless")
     if "density" in material:
-        _value("material.density", material["density"], "density")
+        sections.value("material.density", material["density"], "density")
 
-    operating = _section(data, "operating", required=False)
-    _no_unknown("operating", operating, {"input_torque"})
+    operating = sections.section(data, "operating", required=False)
+    sections.no_unknown("operating", operating, {"input_torque"})
     torque = None
     if "input_torque" in operating:
-        torque = _value("operating.input_torque", operating["input_torque"], "torque")
+        torque = sections.value("operating.input_torque", operating["input_torque"], "torque")
         if not torque > 0:
             raise GearInputError("operating.input_torque", operating["input_torque"],
                                  "must be greater than zero (the pinion drives)")
 
-    lubricant = _lubricant(data)
+    lubricant = sections.lubricant(data)
 
     pair = make_pair(
         pinion=gears["pinion"], gear=gears["gear"], module=module, pressure_angle=pressure_angle,
@@ -343,124 +292,10 @@ def parse_pair(data: dict, source: str = "", default_name: str = "gear pair") ->
                                      f"must lie between the base diameter {2 * rb:.6g} m and the "
                                      f"outside diameter {2 * ra:.6g} m")
     if "transmission_error" in mesh:
-        errors["mesh"] = {"transmission_error": _te_table(mesh["transmission_error"], source)}
+        errors["mesh"] = {"transmission_error": sections.te_table(mesh["transmission_error"],
+                                                                   source)}
     pair_file = PairFile(pair=pair, input_torque=torque, source=source, relief=relief,
                          backlash=backlash_loa, supports=supports, lubricant=lubricant,
                          errors=errors or None)
     pair_file.tooth_errors()  # validated now: one deviation per tooth, closing the circle
     return pair_file
-
-
-def _tooth_errors(label: str, section: dict, source: str) -> dict:
-    """``pitch_errors`` (a list of lengths, or a CSV file with a ``pitch_error_m`` column,
-    relative to the gear file), ``runout`` (length) and ``runout_phase`` (angle), in SI."""
-    from .reading import numeric_columns, read_table
-
-    out = {}
-    raw = section.get("pitch_errors")
-    if isinstance(raw, str):
-        path = _beside(raw, source)
-        header, rows = read_table(path, f"{label}.pitch_errors")
-        if "pitch_error_m" not in header:
-            raise GearInputError(f"{label}.pitch_errors", raw, "the CSV needs a column "
-                                 f"pitch_error_m (one row per tooth); it has {','.join(header)}")
-        out["pitch_errors"] = numeric_columns(path, header, rows, ["pitch_error_m"])[
-            "pitch_error_m"].tolist()
-    elif raw is not None:
-        if not isinstance(raw, list) or not raw:
-            raise GearInputError(f"{label}.pitch_errors", raw, "must be a list with one length "
-                                 "per tooth, e.g. [\"2 um\", \"-1 um\", ...], or a CSV file name")
-        out["pitch_errors"] = [_small_length(f"{label}.pitch_errors[{i}]", v)
-                               for i, v in enumerate(raw)]
-    if "runout" in section:
-        out["runout"] = _small_length(f"{label}.runout", section["runout"])
-    if "runout_phase" in section:
-        out["runout_phase"] = parse_quantity(f"{label}.runout_phase", section["runout_phase"],
-                                             "angle")
-    return out
-
-
-def _beside(raw: str, source: str) -> Path:
-    """A file named in a gear file: relative to the gear file's folder."""
-    relative = not Path(raw).is_absolute() and source and not source.startswith("preset")
-    return Path(source).parent / raw if relative else Path(raw)
-
-
-def _te_table(raw, source: str) -> tuple[list[float], list[float]]:
-    """``mesh.transmission_error``: a CSV with ``pinion_angle_deg,te_m`` over one pinion
-    revolution (angles in degrees from 0, equally spaced; TE in m along the line of action)."""
-    import math
-
-    from .reading import numeric_columns, read_table
-
-    if not isinstance(raw, str):
-        raise GearInputError("mesh.transmission_error", raw, "must name a CSV file with the "
-                             "columns pinion_angle_deg,te_m")
-    path = _beside(raw, source)
-    header, rows = read_table(path, "mesh.transmission_error")
-    if not {"pinion_angle_deg", "te_m"} <= set(header):
-        raise GearInputError("mesh.transmission_error", raw, "the CSV needs the columns "
-                             f"pinion_angle_deg,te_m; it has {','.join(header)}")
-    cols = numeric_columns(path, header, rows, ["pinion_angle_deg", "te_m"])
-    return [math.radians(a) for a in cols["pinion_angle_deg"]], cols["te_m"].tolist()
-
-
-def _small_length(key: str, raw) -> float:
-    """A length that may be below the gear-file range (micrometre errors; 0 allowed)."""
-    if isinstance(raw, str):
-        check_length(key, raw)
-    return parse_quantity(key, raw, "length")
-
-
-def _lubricant(data: dict) -> dict | None:
-    """The ``[lubricant]`` section in SI (validated by :class:`~gearjax.friction.Lubricant`)."""
-    from .friction import OIL_FACTORS, Lubricant
-
-    section = _section(data, "lubricant", required=False)
-    if not section:
-        return None
-    _no_unknown("lubricant", section, set(_LUBRICANT_KEYS))
-    out = {}
-    for key, dim in _LUBRICANT_KEYS.items():
-        if dim is None or key not in section:
-            continue
-        if key.startswith("roughness"):  # below the length range; Lubricant checks 0 ... 10 um
-            raw = section[key]
-            if isinstance(raw, str):
-                check_length(f"lubricant.{key}", raw)
-            out[key] = parse_quantity(f"lubricant.{key}", raw, dim)
-        else:
-            out[key] = _value(f"lubricant.{key}", section[key], dim)
-    _required("lubricant", section, "viscosity")
-    if "roughness" in out and ("roughness_pinion" in out or "roughness_gear" in out):
-        raise GearInputError("lubricant.roughness", section["roughness"], "give roughness or "
-                             "roughness_pinion and roughness_gear, not both")
-    if "roughness" in out:
-        out["roughness"] = (out["roughness"], out["roughness"])
-    else:
-        for key in ("roughness_pinion", "roughness_gear"):
-            _required("lubricant", section, key)
-        out["roughness"] = (out.pop("roughness_pinion"), out.pop("roughness_gear"))
-    oil = section.get("oil_type", "mineral")
-    if not isinstance(oil, str) or oil not in OIL_FACTORS:
-        raise GearInputError("lubricant.oil_type", oil, f"must be one of {', '.join(OIL_FACTORS)}")
-    out["oil_type"] = oil
-    Lubricant(out["viscosity"], out.get("pressure_viscosity", 2e-8), out["roughness"], oil)
-    return out
-
-
-def _relief(label: str, section: dict, values: dict) -> dict | None:
-    amount = values.pop("tip_relief", None)
-    start = values.pop("tip_relief_start_diameter", None)
-    shape = section.get("tip_relief_shape", "linear")
-    if not isinstance(shape, str) or shape not in _RELIEF_SHAPES:
-        raise GearInputError(f"{label}.tip_relief_shape", shape,
-                             f"must be one of {', '.join(_RELIEF_SHAPES)}")
-    if amount is None and start is None:
-        return None
-    if amount is None or start is None:
-        raise GearInputError(f"{label}.tip_relief", amount,
-                             "give both tip_relief and tip_relief_start_diameter")
-    if amount < 0:
-        raise GearInputError(f"{label}.tip_relief", amount, "must be >= 0")
-    return {"amount": amount, "start_diameter": start, "exponent": _RELIEF_SHAPES[shape]}
