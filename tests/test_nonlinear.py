@@ -182,6 +182,31 @@ def test_diffrax_event_march_follows_the_orbit(ideal):
     assert np.max(np.abs(d[1, M:2 * M] - ours)) > 0.01 * np.ptp(ours)
 
 
+def test_event_march_off_the_orbit_at_large_amplitude(ideal):
+    """Started 5 % off the orbit near resonance (contact loss on every cycle, the deflection up
+    to about 100 static deflections), the event march runs through and follows the SciPy event
+    reference. With the root find's old tolerance (its switching function below 1e-13, under
+    the round-off of one read from the dense output at that amplitude) it failed after 17
+    segments, with no reason given."""
+    from gearjax.dynamics.contact import Contact, NonlinearModel, back_side_phase
+    from gearjax.dynamics.impact_march import march_nonlinear
+    from gearjax.dynamics.nonlinear import nonlinear_response
+
+    speed = 13642.857142857143
+    contact = Contact(60e-6, back_side_phase(PAIR))
+    op = Operating(rpm(speed), TORQUE, 0.1, 0.05)
+    one = nonlinear_response(ideal, contact, op, M)  # (the impacting orbit)
+    xs = float(ideal.static_deflection(TORQUE))
+    start = (1.05 * float(one.dte[0]), float(one.dte_rate[0]))
+    res = march_nonlinear(NonlinearModel(ideal, contact), op, cycles=8, samples_per_cycle=M,
+                          initial_state=start)
+    ours = np.asarray(res.dte)
+    assert np.max(ours) > 50 * xs and np.min(ours) < 0  # large, and the teeth separate
+    ref, _, _ = reference_cycles(PAIR, KBAR, TORQUE, 60e-6, speed, 0.1, 0.05, start,
+                                 cycles=8, samples_per_cycle=M)
+    assert np.max(np.abs(ref[:, 0] - ours[:8 * M])) < 1e-7 * np.ptp(ours)
+
+
 def test_the_event_march_holds_no_host_callback(ideal):
     """No host callback in the march's program (diffrax's check of SaveAt(ts=...) from a
     traced start was one), so the compilation cache and the program store keep it."""

@@ -3,8 +3,9 @@
 The normalised equation of :mod:`~gearjax.dynamics.contact` is integrated in mesh-phase time
 with ``Dopri8`` and a PID controller whose ``jump_ts`` are every known discontinuity (pair
 entry/exit and friction reversal, drive and back side, over all cycles). The contact region
-is an argument of the vector field; a :class:`diffrax.Event` per switching function, with a
-Newton root finder on the dense output, stops the solve where the state leaves the region.
+is an argument of the vector field; a :class:`diffrax.Event` on the least of the switching
+functions, with a Newton root finder on the dense output, stops the solve where the state
+leaves the region.
 The loop restarts there with the new region, so no switch is stepped across; it also restarts
 at every whole mesh cycle, and each segment's samples at the output phases come from its dense
 output (so the program holds no host callback and the compilation cache keeps it). Batches of
@@ -57,8 +58,17 @@ def _events(model: NonlinearModel):
         g, _ = switches(model.slot_data(t, p.speed, p.torque), y[0], y[1], p, _ALL(n))
         return jnp.min(jnp.where(side > 0.5, g, -g))  # > 0 inside the region
 
-    return diffrax.Event(cond, root_finder=optx.Newton(rtol=1e-13, atol=1e-13),
+    return diffrax.Event(cond, root_finder=optx.Newton(rtol=1e-13, atol=ROOT_ATOL),
                          direction=False)
+
+
+ROOT_ATOL = 1e-10
+"""The event root find stops where its last step in phase is below ``ROOT_ATOL + 1e-13 t``
+(mesh cycles) and the switching function below ``ROOT_ATOL`` (static deflections), so the
+switch is placed to about the square of that step (Newton). The round-off of a switching
+function read from the dense output grows with the step's state: at 35-100 static deflections
+(contact loss near resonance, from a state off the orbit) it was above 1e-13, the test could
+never pass, and the march failed."""
 
 
 DT_MIN = 1e-12
