@@ -182,14 +182,15 @@ def test_diffrax_event_march_follows_the_orbit(ideal):
     assert np.max(np.abs(d[1, M:2 * M] - ours)) > 0.01 * np.ptp(ours)
 
 
-def test_event_march_off_the_orbit_at_large_amplitude(ideal):
+def test_event_march_off_the_orbit_at_large_amplitude(ideal, monkeypatch):
     """Started 5 % off the orbit near resonance (contact loss on every cycle, the deflection up
     to about 100 static deflections), the event march runs through and follows the SciPy event
     reference. With the root find's old tolerance (its switching function below 1e-13, under
     the round-off of one read from the dense output at that amplitude) it failed after 17
-    segments, with no reason given."""
-    from gearjax.dynamics.contact import Contact, NonlinearModel, back_side_phase
-    from gearjax.dynamics.impact_march import march_nonlinear
+    segments: the march now says why."""
+    from gearjax.dynamics import impact_march
+    from gearjax.dynamics.contact import Contact, NonlinearModel, back_side_phase, params
+    from gearjax.dynamics.impact_march import march_nonlinear, march_segments, time_grid
     from gearjax.dynamics.nonlinear import nonlinear_response
 
     speed = 13642.857142857143
@@ -205,6 +206,16 @@ def test_event_march_off_the_orbit_at_large_amplitude(ideal):
     ref, _, _ = reference_cycles(PAIR, KBAR, TORQUE, 60e-6, speed, 0.1, 0.05, start,
                                  cycles=8, samples_per_cycle=M)
     assert np.max(np.abs(ref[:, 0] - ours[:8 * M])) < 1e-7 * np.ptp(ours)
+
+    # the old tolerance (a plain jit: the stored program's key does not see the constant)
+    monkeypatch.setattr(impact_march, "ROOT_ATOL", 1e-13)
+    nl = NonlinearModel(ideal, contact)
+    ts, jump_ts = time_grid(nl, 8, M)
+    y0 = jnp.array([start[0] / xs, start[1] * float(PAIR.mesh_period(op.speed)) / xs])
+    _, segments, ok, why = eqx.filter_jit(march_segments)(
+        nl, params(nl, op), y0, jnp.asarray(ts), jnp.asarray(jump_ts), window=M + 1)
+    assert not bool(ok) and int(segments) < 8 * 4
+    assert impact_march.FAILURES[int(why)] == "the root find of a contact switch did not converge"
 
 
 def test_the_event_march_holds_no_host_callback(ideal):

@@ -71,6 +71,18 @@ function read from the dense output grows with the step's state: at 35-100 stati
 never pass, and the march failed."""
 
 
+FAILURES = (
+    "",
+    "a mesh cycle needs more than {steps} steps at rtol {rtol} (a low speed: many natural "
+    "periods per mesh cycle)",
+    "the root find of a contact switch did not converge",
+    "a segment made no progress in time",
+    "the integration failed (non-finite values or a step-size limit)",
+)
+"""Why a segment of :func:`march_segments` failed, by the index it returns (0: none did; a
+march that still failed ran out of segments)."""
+
+
 DT_MIN = 1e-12
 """The smallest step (mesh cycles) of the event march; a step this short is taken as it is."""
 
@@ -81,7 +93,7 @@ MAX_STEPS = 16_384
 def march_segments(model: NonlinearModel, p: Params, y0, ts, jump_ts, *, window: int,
                    rtol=1e-10, atol=1e-12, max_segments=100_000, max_steps=MAX_STEPS):
     """March from ``y0`` at ``ts[0]`` to ``ts[-1]``; returns (samples at ``ts``, segments, ok,
-    whether a segment ran out of steps).
+    why a segment failed: an index of :data:`FAILURES`, 0 where none did).
 
     Each segment ends at a switch or at the next whole mesh cycle, whichever comes first, and
     is sampled from its dense output; ``window``: the most of ``ts`` in any interval
@@ -130,16 +142,20 @@ def march_segments(model: NonlinearModel, p: Params, y0, ts, jump_ts, *, window:
         valid = (tw > t) & (tw <= t_new) & jnp.all(jnp.isfinite(yw), -1)
         old = jax.lax.dynamic_slice(out, (j0, zero), (window, 2))
         out = jax.lax.dynamic_update_slice(out, jnp.where(valid[:, None], yw, old), (j0, zero))
-        steps_out = sol.result == diffrax.RESULTS.max_steps_reached
-        return t_new, y_new, out, k + 1, ok & good & (t_new > t), steps_out
+        R = diffrax.RESULTS
+        why = jnp.where(good & (t_new > t), 0,
+                        jnp.where(sol.result == R.max_steps_reached, 1,
+                                  jnp.where(sol.result == R.nonlinear_max_steps_reached, 2,
+                                            jnp.where(good, 3, 4))))
+        return t_new, y_new, out, k + 1, ok & good & (t_new > t), why
 
     def cond(carry):
         t, _, _, k, ok, _ = carry
         return (t < t_end) & (k < max_segments) & ok
 
-    t, y, out, k, ok, steps_out = jax.lax.while_loop(
-        cond, body, (ts[0], y0, out0, jnp.asarray(0), jnp.asarray(True), jnp.asarray(False)))
-    return out, k, ok & (t >= t_end), steps_out
+    t, y, out, k, ok, why = jax.lax.while_loop(
+        cond, body, (ts[0], y0, out0, jnp.asarray(0), jnp.asarray(True), jnp.asarray(0)))
+    return out, k, ok & (t >= t_end), why
 
 
 _march_jit = stored_jit(march_segments, label="the nonlinear mesh's event march")
@@ -168,14 +184,14 @@ def march_nonlinear(model: NonlinearModel, op: Operating, cycles: int = 60,
         d0, v0 = (jnp.asarray(x, dtype=float) for x in initial_state)
         y0 = jnp.stack([d0 / xs, v0 * tc / xs])
     ts, jump_ts = time_grid(model, cycles, samples_per_cycle)
-    out, segments, ok, steps_out = _march_jit(model, params(model, op), y0, jnp.asarray(ts),
-                                   jnp.asarray(jump_ts), window=samples_per_cycle + 1,
-                                   rtol=rtol, atol=atol)
+    out, segments, ok, why = _march_jit(model, params(model, op), y0, jnp.asarray(ts),
+                                        jnp.asarray(jump_ts), window=samples_per_cycle + 1,
+                                        rtol=rtol, atol=atol)
     if not bool(ok):
-        why = (f": a mesh cycle needs more than {MAX_STEPS:,} steps at rtol {rtol:g} (a low "
-               "speed: many natural periods per mesh cycle)") if bool(steps_out) else ""
+        reason = FAILURES[int(why)].format(steps=f"{MAX_STEPS:,}", rtol=f"{rtol:g}") or (
+            "more segments (contact switches) than the march allows")
         raise SolverError(f"nonlinear time marching failed after {int(segments)} "
-                          f"segments{why}")
+                          f"segments{': ' + reason if reason else ''}")
     return MarchResult(time=jnp.asarray(ts) * tc, phase=jnp.asarray(ts), dte=out[:, 0] * xs,
                        dte_rate=out[:, 1] * xs / tc, num_steps=segments)
 
