@@ -19,6 +19,7 @@ temporary name and renamed when complete (:mod:`gearjax.writing`).
 
 from __future__ import annotations
 
+import atexit
 import os
 import sys
 
@@ -181,15 +182,24 @@ def main(argv: list[str] | None = None) -> int:
 def run() -> None:
     """The ``gearjax`` console script: :func:`main`, then exit with its status.
 
-    After an interrupt or an output error the process ends at once (``os._exit``): tearing
-    down the interpreter while XLA's threads are mid-work can crash it.
+    The process ends with ``os._exit`` once its streams are flushed. After an interrupt or an
+    output error it ends at once: tearing down the interpreter while XLA's threads are
+    mid-work can crash it. Otherwise the libraries' exit handlers run first (JAX's,
+    matplotlib's); the interpreter's own teardown, which a finished command does not need
+    (its files are written and renamed, the figure worker closed), is skipped: it took
+    0.1-0.15 s of `geometry` and `stiffness` and 0.5-0.7 s of the main job.
     """
     code = main()
-    if code in (1, 130):
-        for stream in (sys.stdout, sys.stderr):
-            try:
-                stream.flush()
-            except (OSError, ValueError):
-                pass
-        os._exit(code)
-    sys.exit(code)
+    _flush()
+    if code not in (1, 130):
+        atexit._run_exitfuncs()
+        _flush()
+    os._exit(code)
+
+
+def _flush() -> None:
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass
