@@ -71,7 +71,8 @@ def add_parser(sub) -> None:
 def run(args) -> None:
     import warnings
 
-    from ..fit import PER_TRACE, IdentifiabilityWarning, Trace, fit, load_trace_csv
+    from ..fit import PER_TRACE, IdentifiabilityWarning, fit
+    from ..traces import Trace, load_trace_csv
 
     check_outputs(args)
     if (args.trace is None) == (args.runup is None):
