@@ -218,6 +218,20 @@ def test_event_march_off_the_orbit_at_large_amplitude(ideal, monkeypatch):
     assert impact_march.FAILURES[int(why)] == "the root find of a contact switch did not converge"
 
 
+def test_declared_jumps_are_where_the_field_jumps(ideal):
+    """The nonlinear model declares the drive side's jump phases exactly, not rounded: rounded
+    to 14 decimals, the pitch point was declared 2.6e-15 before the friction reversal, the
+    first step after it straddled the reversal, and without impact_march.DT_MIN the 100 rpm
+    event march stalled there. Phases within round-off of each other are one."""
+    from gearjax.dynamics.contact import Contact, NonlinearModel, back_side_phase
+
+    nl = NonlinearModel(ideal, Contact(60e-6, back_side_phase(PAIR)))
+    jumps = nl.jump_phases()
+    assert float(PAIR.pitch_point_roll) % 1.0 in jumps
+    assert all(p in jumps for p in ideal.jump_phases())
+    assert all(0 <= p < 1 for p in jumps) and np.min(np.diff(jumps)) > 1e-14
+
+
 def test_the_event_march_holds_no_host_callback(ideal):
     """No host callback in the march's program (diffrax's check of SaveAt(ts=...) from a
     traced start was one), so the compilation cache and the program store keep it."""

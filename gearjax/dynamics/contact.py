@@ -48,6 +48,10 @@ SWITCH_TOL = 1e-10
 taken from the direction of motion."""
 
 
+_SAME_PHASE = 1e-14
+"""Declared jump phases closer than this (cycles) are one."""
+
+
 def backlash_along_loa(pair: GearPair) -> float:
     """Backlash along the line of action (m): the circular backlash on the operating pitch
     circle from the tooth thicknesses and the centre distance, times ``cos(phi_w)``."""
@@ -127,9 +131,17 @@ class NonlinearModel(eqx.Module):
         """Drive-side jumps and their mirror images (the back side's), in [0, 1)."""
         drive = self.linear.jump_phases()
         c = float(self.pair.contact_ratio) - self.contact.back_side_phase
-        mirrored = {float(np.mod(c - j, 1.0)) for j in (*drive, 0.0)}
-        out = sorted({round(p, 14) % 1.0 for p in (*drive, *mirrored)})
-        return tuple(out)
+        mirrored = [float(np.mod(c - j, 1.0)) for j in (*drive, 0.0)]
+        # a phase within round-off of one before it (or of the cycle's end) is that one: the
+        # kept values are the ones the field jumps at, not rounded (rounded to 14 decimals,
+        # the pitch point was declared 2.6e-15 before the friction reversal, so the first step
+        # after it straddled the reversal: at quasi-static speeds no step passed atol)
+        out: list[float] = []
+        for p in sorted(drive) + sorted(mirrored):  # (drive phases first: kept on a tie)
+            p = 0.0 if p > 1.0 - _SAME_PHASE else p
+            if all(abs(p - q) > _SAME_PHASE for q in out):
+                out.append(p)
+        return tuple(sorted(out))
 
     def slot_data(self, tau: ArrayLike, speed=None, torque=None) -> Array:
         """Per-slot terms at ``tau``, stacked on the last axis (see :data:`TERMS`).
