@@ -109,7 +109,8 @@ def march_segments(model: NonlinearModel, p: Params, y0, ts, jump_ts, *, window:
     event = _events(model)
     # dtmin: a step of 1e-12 of a cycle is taken whatever its error estimate, so a jump of the
     # field a round-off away from its declared phase cannot shrink the steps without end (at
-    # low speeds, quasi-static, it did: no progress until max_steps); normal steps are far
+    # low speeds, quasi-static, the pitch point declared 2.6e-15 early did, until the jump
+    # phases were declared unrounded: NonlinearModel.jump_phases); normal steps are far
     # larger, and their results are unchanged
     controller = diffrax.ClipStepSizeController(
         diffrax.PIDController(rtol=rtol, atol=atol, pcoeff=0.4, icoeff=0.3, dtmin=DT_MIN),
