@@ -72,15 +72,15 @@ never pass, and the march failed."""
 
 
 FAILURES = (
-    "",
+    "more segments (contact switches) than the march allows",
     "a mesh cycle needs more than {steps} steps at rtol {rtol} (a low speed: many natural "
     "periods per mesh cycle)",
     "the root find of a contact switch did not converge",
     "a segment made no progress in time",
     "the integration failed (non-finite values or a step-size limit)",
 )
-"""Why a segment of :func:`march_segments` failed, by the index it returns (0: none did; a
-march that still failed ran out of segments)."""
+"""Why a march failed, by the index :func:`march_segments` returns: 1-4 a segment's failure;
+0 where no segment failed (a march that failed then ran out of segments)."""
 
 
 DT_MIN = 1e-12
@@ -144,10 +144,8 @@ def march_segments(model: NonlinearModel, p: Params, y0, ts, jump_ts, *, window:
         old = jax.lax.dynamic_slice(out, (j0, zero), (window, 2))
         out = jax.lax.dynamic_update_slice(out, jnp.where(valid[:, None], yw, old), (j0, zero))
         R = diffrax.RESULTS
-        why = jnp.where(good & (t_new > t), 0,
-                        jnp.where(sol.result == R.max_steps_reached, 1,
-                                  jnp.where(sol.result == R.nonlinear_max_steps_reached, 2,
-                                            jnp.where(good, 3, 4))))
+        why = jnp.select([good & (t_new > t), sol.result == R.max_steps_reached,
+                          sol.result == R.nonlinear_max_steps_reached, good], [0, 1, 2, 3], 4)
         return t_new, y_new, out, k + 1, ok & good & (t_new > t), why
 
     def cond(carry):
@@ -189,10 +187,9 @@ def march_nonlinear(model: NonlinearModel, op: Operating, cycles: int = 60,
                                         jnp.asarray(jump_ts), window=samples_per_cycle + 1,
                                         rtol=rtol, atol=atol)
     if not bool(ok):
-        reason = FAILURES[int(why)].format(steps=f"{MAX_STEPS:,}", rtol=f"{rtol:g}") or (
-            "more segments (contact switches) than the march allows")
-        raise SolverError(f"nonlinear time marching failed after {int(segments)} "
-                          f"segments{': ' + reason if reason else ''}")
+        reason = FAILURES[int(why)].format(steps=f"{MAX_STEPS:,}", rtol=f"{rtol:g}")
+        raise SolverError(f"nonlinear time marching failed after {int(segments)} segments: "
+                          f"{reason}")
     return MarchResult(time=jnp.asarray(ts) * tc, phase=jnp.asarray(ts), dte=out[:, 0] * xs,
                        dte_rate=out[:, 1] * xs / tc, num_steps=segments)
 
