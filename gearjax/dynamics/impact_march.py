@@ -22,7 +22,7 @@ import numpy as np
 
 from ..stored import stored_jit
 from .contact import NonlinearModel, Params, params, region_coefficients, sides, switches
-from .march import MarchResult, SolverError, sample_grid
+from .march import MarchResult, SolverError, sample_grid, step_controller
 from .model import Operating, check_operating
 
 
@@ -112,9 +112,7 @@ def march_segments(model: NonlinearModel, p: Params, y0, ts, jump_ts, *, window:
     # low speeds, quasi-static, the pitch point declared 2.6e-15 early did, until the jump
     # phases were declared unrounded: NonlinearModel.jump_phases); normal steps are far
     # larger, and their results are unchanged
-    controller = diffrax.ClipStepSizeController(
-        diffrax.PIDController(rtol=rtol, atol=atol, pcoeff=0.4, icoeff=0.3, dtmin=DT_MIN),
-        jump_ts=jump_ts)
+    controller = step_controller(rtol, atol, jump_ts, dtmin=DT_MIN)
     t_end = ts[-1]
     out0 = jnp.full(ts.shape + (2,), jnp.nan).at[0].set(y0)
     last = max(ts.shape[0] - window, 0)

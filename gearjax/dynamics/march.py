@@ -121,8 +121,7 @@ def cycles_dense(term, solver, y0, args, cycles: int, samples_per_cycle: int, pe
     caller's program: its norm, a function, has no stable text for the program store's key.)"""
     import diffrax
 
-    controller = diffrax.ClipStepSizeController(
-        diffrax.PIDController(rtol=rtol, atol=atol, pcoeff=0.4, icoeff=0.3), jump_ts=jump_ts)
+    controller = step_controller(rtol, atol, jump_ts)
     cycle_steps = steps_per_cycle(max_steps, cycles)
     frac = jnp.arange(1, samples_per_cycle + 1) / samples_per_cycle
     out0 = jnp.zeros((cycles * samples_per_cycle + 1,) + jnp.shape(y0)).at[0].set(y0)
@@ -146,6 +145,17 @@ def cycles_dense(term, solver, y0, args, cycles: int, samples_per_cycle: int, pe
     _, out, ok, steps = jax.lax.fori_loop(
         0, cycles, one, (y0, out0, jnp.asarray(True), jnp.zeros((), int)))
     return out, ok, steps
+
+
+def step_controller(rtol, atol, jump_ts, dtmin=None):
+    """The marches' step-size controller: PID (``pcoeff`` 0.4, ``icoeff`` 0.3) on ``rtol`` and
+    ``atol``, stepping to just before and after every ``jump_ts``; ``dtmin``: the smallest step,
+    taken whatever its error estimate (None: none)."""
+    import diffrax
+
+    return diffrax.ClipStepSizeController(
+        diffrax.PIDController(rtol=rtol, atol=atol, pcoeff=0.4, icoeff=0.3, dtmin=dtmin),
+        jump_ts=jump_ts)
 
 
 MAX_CYCLE_STEPS = 32_768
