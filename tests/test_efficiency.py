@@ -89,3 +89,10 @@ def test_a_batched_solve_is_the_one_point_solve_at_every_point(variant):
         alone = float(mesh_power_loss(model, one, 64, grid=grid)[0])
         assert abs(float(power[k]) / alone - 1) < 1e-11 if mus[k] else float(power[k]) == 0.0
     assert float(power[2]) > 0
+    # a batch with no friction skips the loss pass: zero loss, the same steady states
+    dry = Operating(speeds, torques, np.zeros_like(mus), zetas)
+    ss0, power0 = jax.jit(lambda op: steady_state_and_loss(model, op, coef, loss))(dry)
+    ref0 = jax.jit(lambda op: steady_state(model, op, coef))(dry)
+    assert np.all(np.asarray(power0) == 0.0)
+    np.testing.assert_allclose(np.asarray(ss0.xi), np.asarray(ref0.xi), rtol=1e-12,
+                               atol=1e-12 * np.abs(np.asarray(ref0.xi)).max())

@@ -128,7 +128,9 @@ def steady_state_and_loss(model: DTEModel, op: Operating, coef: CycleCoefficient
 
     A second scan over the output intervals carries the steady state from phase 0 through
     every substep (its maps formed again from the grid, not held) and integrates the loss on
-    the way."""
+    the way. Where every point of the batch is frictionless (``mu = 0``: no loss) that scan is
+    skipped (a ``lax.cond``; under ``vmap`` both branches run): on the paper grid the sweep's
+    chunk of the fastest speeds at ``mu = 0`` is such a batch."""
     ss = steady_points_last(model, op, coef)
     m, q = coef.grid.h.shape
     rows = jax.tree_util.tree_map(  # (2, M q, slots) -> (M, 2, q, slots)
@@ -149,9 +151,13 @@ def steady_state_and_loss(model: DTEModel, op: Operating, coef: CycleCoefficient
         ve = jnp.concatenate([start[1][None], vs])
         return (end, total + _loss_integral(model, op, h, xe, ve, terms)), None
 
-    start = (ss.xi[0], ss.dxi[0])
-    (_, total), _ = jax.lax.scan(interval, (start, jnp.zeros_like(ss.xi[0])),
-                                 (grid_rows(coef), rows))
+    def loss_scan():
+        start = (ss.xi[0], ss.dxi[0])
+        (_, total), _ = jax.lax.scan(interval, (start, jnp.zeros_like(ss.xi[0])),
+                                     (grid_rows(coef), rows))
+        return total
+
+    total = jax.lax.cond(jnp.any(op.mu != 0), loss_scan, lambda: jnp.zeros_like(ss.xi[0]))
     return batch_first(ss), total
 
 
