@@ -286,11 +286,28 @@ def test_tabulated_ltca_equals_the_contact_analysis(pf, relieved):
     table = Tabulated(exact)
     assert max_interpolation_error(table) < 1e-11
     assert table.jump_phases() == exact.jump_phases()
+    # each declared jump is a piece end exactly (not an ulp beside it: a march resumes just
+    # after a declared jump and must not evaluate the piece before it)
+    breaks = np.asarray(table.breaks).tolist()
+    assert all(j % 1.0 in breaks for j in exact.jump_phases()), (exact.jump_phases(), breaks)
+    assert breaks[0] == 0.0 and breaks[-1] == 1.0 and np.all(np.diff(breaks) > 1e-12)
     assert float(mean_stiffness(table)) == pytest.approx(float(mean_stiffness(exact)), rel=1e-12)
     built = build_stiffness(pf, "ltca")
     assert isinstance(built, Tabulated) and model_name(built) == "ltca"
     assert class_name(build_stiffness(pf, "ltca", mean=8e8)) == "Scaled(Tabulated(LoadedContact))"
     assert isinstance(build_stiffness(pf, "ltca", tabulate=False), LoadedContact)
+
+
+def test_smooth_pieces_keep_the_jumps_exactly():
+    """A jump beside an equal part replaces it; near-equal jumps are one (the first); a jump
+    an ulp from the cycle's end lies on it; nothing is rounded."""
+    from gearjax.stiffness._model import smooth_pieces
+
+    near_part, a, b = 0.0625 + 1e-13, 0.1 + 0.2, 0.3  # a = 0.30000000000000004
+    breaks = smooth_pieces([0.7, b, near_part, a, 1.0 - 1e-16, 1.25], 16).tolist()
+    assert near_part in breaks and 0.0625 not in breaks
+    assert b in breaks and a not in breaks and 0.7 in breaks and 0.25 in breaks
+    assert breaks[0] == 0.0 and breaks[-1] == 1.0 and len(breaks) == 17 + 2
 
 
 def test_curve_interpolant_of_the_potential_energy_curve(pf):

@@ -131,16 +131,22 @@ def segment_nodes(breaks: ArrayLike, order: int) -> tuple[np.ndarray, np.ndarray
 
 
 def smooth_pieces(jumps, pieces: int = 16, tol: float = 1e-12) -> np.ndarray:
-    """Sorted phases in [0, 1]: the jumps and ``pieces`` equal parts, closer ones merged."""
-    breaks = np.array(sorted(set(np.linspace(0.0, 1.0, pieces + 1).tolist())
-                             | {float(j) for j in jumps}))
-    return breaks[np.concatenate([[True], np.diff(breaks) > tol])]
+    """Sorted phases in [0, 1]: the jumps (taken mod 1) and ``pieces`` equal parts, those
+    within ``tol`` of one already kept merged into it. The cycle's ends come first (a jump
+    within ``tol`` of 0 or 1 lies on them), then the jumps in increasing order, unrounded (a
+    piece ends exactly where the model declares a jump, not an ulp beside it, which would
+    leave a step that starts just after the jump straddling it), then the equal parts."""
+    kept = [0.0, 1.0]
+    for p in (*sorted(float(j) % 1.0 for j in jumps), *np.linspace(0.0, 1.0, pieces + 1)[1:-1]):
+        if all(abs(p - q) > tol for q in kept):
+            kept.append(float(p))
+    return np.array(sorted(kept))
 
 
 def cycle_breaks(model: StiffnessModel, pieces: int = 16, extra=()) -> np.ndarray:
-    """Sorted phases in [0, 1] that split one cycle into smooth pieces of the model."""
-    return smooth_pieces({round(float(p) % 1.0, 15) for p in (*model.jump_phases(), *extra)},
-                         pieces)
+    """Sorted phases in [0, 1] that split one cycle into smooth pieces of the model, its
+    jump phases among them exactly (:func:`smooth_pieces`)."""
+    return smooth_pieces((*model.jump_phases(), *extra), pieces)
 
 
 def mean_stiffness(model: StiffnessModel, order: int = 12) -> Array:
