@@ -254,7 +254,7 @@ def _progress(enabled, total):
 
 def _dataset(nl: NonlinearModel, out, dirs, torques, zetas, mus, speeds, m, orders,
              models=None):
-    from .sweep import _dataset as linear_dataset
+    from .sweep_dataset import dataset as linear_dataset
 
     xs = out["xs"][..., None]
     stable = out["stable"].astype(bool) & (out["period"] > 0)
