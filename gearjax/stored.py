@@ -7,17 +7,17 @@ before it can find them: for the nonlinear sweep's scan that is about 3 s of eve
 also keeps the lowered program on disk (``jax.export``) and, in a later run with the same
 inputs, calls the stored one instead of tracing again.
 
-A stored program is found by a key that holds everything the trace depends on: the function's
-module, name and line, a hash of gearjax's own source files, the versions of JAX and the
-libraries whose code is traced (equinox, diffrax, optimistix, lineax, interpax), JAX's trace
-settings (float64 among them), the backend, the structure and the static values of the
-arguments, and each array's shape, dtype and placement. Where a static value has no stable
-text (a function or object printed by its address), an argument's type comes from outside
-gearjax and those libraries (a user's class: its code is not in the key), the inputs are being
-traced (under ``jax.grad``, ``jax.vmap`` or another ``jit``), the function is not gearjax's
-own, or anything goes wrong in exporting, the plain ``filter_jit`` runs: the results never
-depend on the store. Exported
-programs are bit-for-bit the traced ones (``tests/test_stored.py``).
+A stored program is found by a key (:mod:`gearjax.stored_key`) that holds everything the
+trace depends on: the function's module, name and line, a hash of gearjax's own source files,
+the versions of JAX and the libraries whose code is traced (equinox, diffrax, optimistix,
+lineax, interpax), JAX's trace settings (float64 among them), the backend, the structure and
+the static values of the arguments, and each array's shape, dtype and placement. Where a
+static value has no stable text (a function or object printed by its address), an argument's
+type comes from outside gearjax and those libraries (a user's class: its code is not in the
+key), the inputs are being traced (under ``jax.grad``, ``jax.vmap`` or another ``jit``), the
+function is not gearjax's own, or anything goes wrong in exporting, the plain ``filter_jit``
+runs: the results never depend on the store. Exported programs are bit-for-bit the traced
+ones (``tests/test_stored.py``).
 
 The store is on where the compilation cache is on (the CLI, unless ``--no-cache``; a script
 after :func:`gearjax.enable_compilation_cache`), in ``cache_dir("programs")``;
@@ -41,7 +41,6 @@ import ast
 import contextlib
 import dataclasses
 import functools
-import hashlib
 import importlib
 import json
 import os
@@ -55,11 +54,11 @@ import jax
 import numpy as np
 
 from .cache_prune import touch
+from .stored_key import key as _key
 
 _folder: Path | None = None
 _loaded: dict[str, tuple | None] = {}  # key -> (program, results' layout); None: not storable
 # (a key is here once its first call is done)
-_keys: dict[tuple, str | None] = {}  # a call's signature -> its key
 _locks: dict[str, threading.Lock] = {}  # key -> the lock of its first call
 _locks_lock = threading.Lock()
 _notice: Callable[[str], None] | None = None
@@ -80,8 +79,6 @@ NOTICE_AFTER = 1.0 if _delay is None else _delay
 """Seconds a first call may trace and compile before it is announced (the environment
 variable ``GEARJAX_COMPILE_NOTICE_AFTER`` sets it; 0 announces every one)."""
 
-_TRACED_LIBRARIES = ("jax", "jaxlib", "equinox", "diffrax", "optimistix", "lineax", "interpax")
-_KNOWN = frozenset({"gearjax", "builtins", "numpy", *_TRACED_LIBRARIES})  # (argument types)
 
 
 def enable(folder: str | os.PathLike | None) -> None:
@@ -124,84 +121,6 @@ class _Announced:
         self.timer.join()
         if self.shown and exc[0] is None:
             self.callback(f"compiled {self.label} in {time.monotonic() - self.start:.1f} s")
-
-
-@functools.cache
-def _environment() -> str:
-    """What every trace depends on besides its arguments: gearjax's source and the versions
-    of the traced libraries."""
-    from importlib.metadata import PackageNotFoundError, version
-
-    digest = hashlib.sha256()
-    root = Path(__file__).parent
-    for path in sorted(root.rglob("*.py")):
-        digest.update(str(path.relative_to(root)).encode())
-        digest.update(path.read_bytes())
-    for name in _TRACED_LIBRARIES:
-        try:
-            digest.update(f"{name}={version(name)};".encode())
-        except PackageNotFoundError:
-            digest.update(f"{name}=none;".encode())
-    return digest.hexdigest()
-
-
-def _node_types(treedef):
-    data = treedef.node_data()
-    if data is not None:
-        yield data[0]
-    for child in treedef.children():
-        yield from _node_types(child)
-
-
-def _settings() -> str:
-    """JAX's settings that change a trace (those its own jit cache is keyed on), as text."""
-    try:
-        from jax._src.config import trace_context
-
-        values = trace_context()
-    except Exception:  # another JAX: its float64 flag, at least
-        values = (jax.config.jax_enable_x64,)
-    shown = (repr(v) for v in values)
-    return ";".join(v for v in shown if " at 0x" not in v)
-
-
-def _key(name: str, args) -> tuple[str, list, bool] | None:
-    """The stored program's key, the flat array arguments and whether any of them is placed
-    on a device for good ("committed"); None where the call cannot be stored: traced inputs,
-    a static value without a stable text, or a type defined outside gearjax and the libraries
-    it traces (a user's own class: its code is not in the key)."""
-    dynamic, static = eqx.partition(args, eqx.is_array)
-    leaves, treedef = jax.tree_util.tree_flatten(dynamic)
-    if any(isinstance(leaf, jax.core.Tracer) for leaf in leaves):
-        return None
-    static_leaves, static_def = jax.tree_util.tree_flatten(static)
-    # (the text below takes milliseconds for a large model: once per signature in a run)
-    avals = tuple((leaf.shape, leaf.dtype, getattr(leaf, "weak_type", False),
-                   getattr(leaf, "sharding", None), getattr(leaf, "committed", False))
-                  for leaf in leaves)
-    signature = (name, treedef, static_def, tuple(static_leaves), avals)
-    try:
-        key = _keys[signature]
-    except KeyError:
-        key = _keys[signature] = _key_text(name, treedef, static_def, static_leaves, leaves)
-    except TypeError:  # an unhashable static value
-        key = _key_text(name, treedef, static_def, static_leaves, leaves)
-    return None if key is None else (key, leaves, any(a[-1] for a in avals))
-
-
-def _key_text(name, treedef, static_def, static_leaves, leaves) -> str | None:
-    types = {*_node_types(treedef), *_node_types(static_def), *map(type, static_leaves)}
-    if any(t.__module__.partition(".")[0] not in _KNOWN for t in types):
-        return None
-    parts = [name, _environment(), _settings(), jax.default_backend(), str(treedef),
-             str(static_def), *(f"{type(s).__qualname__}:{s!r}" for s in static_leaves)]
-    for leaf in leaves:
-        sharding = getattr(leaf, "sharding", None)
-        parts.append(f"{jax.typeof(leaf)!r}@{sharding!r}")
-    text = "\n".join(parts)
-    if " at 0x" in text:  # printed by its address: not the same in the next run
-        return None
-    return hashlib.sha256(text.encode()).hexdigest()
 
 
 def stored_jit(fun: Callable | None = None, *, label: str | None = None) -> Callable:
