@@ -259,13 +259,11 @@ def find_orbit(model, coef, p, x_start, settle_cycles: int = 200, *,
 def settle(model, coef, p, x_start, settle_cycles: int = 200):
     """The march of :func:`find_orbit`: ``(samples, period, start)``, the Poincare samples of
     the settled response, the period they repeat with (0: none, -1: unbounded) and the
-    state to shoot from."""
+    state to shoot from. It marches blocks of ``POINCARE`` cycles, the first from
+    ``x_start``, until a block has settled (:func:`settled`) or ``settle_blocks`` more have
+    run."""
     coef = prepare(model, coef, p)
-    blocks = jnp.maximum(1, -(-jnp.asarray(settle_cycles) // POINCARE))  # (may be traced)
-
-    def settled(samples):
-        return (detect_period(samples) > 0) | ~jnp.all(jnp.isfinite(samples)) | (
-            jnp.max(jnp.abs(samples[:, 0])) > UNBOUNDED)
+    blocks = settle_blocks(settle_cycles)
 
     def cond(c):
         k, samples = c
@@ -277,9 +275,29 @@ def settle(model, coef, p, x_start, settle_cycles: int = 200):
 
     init = jnp.broadcast_to(jax.lax.stop_gradient(x_start), (POINCARE, 2))
     _, samples = jax.lax.while_loop(cond, body, (jnp.asarray(0), init))
-    period = detect_period(samples)
-    diverged = ~jnp.all(jnp.isfinite(samples)) | (jnp.max(jnp.abs(samples[:, 0])) > UNBOUNDED)
-    return samples, jnp.where(diverged, -1, period), samples[-1]
+    return samples, settled_period(samples), samples[-1]
+
+
+def settle_blocks(settle_cycles):
+    """Blocks of ``POINCARE`` cycles that :func:`settle` marches at most after the first
+    (``settle_cycles`` may be traced)."""
+    return jnp.maximum(1, -(-jnp.asarray(settle_cycles) // POINCARE))
+
+
+def _diverged(samples: Array) -> Array:
+    return ~jnp.all(jnp.isfinite(samples)) | (jnp.max(jnp.abs(samples[:, 0])) > UNBOUNDED)
+
+
+def settled(samples: Array) -> Array:
+    """Whether a block of Poincare samples ends :func:`settle`'s march: they repeat with a
+    period, or the response is unbounded."""
+    return (detect_period(samples) > 0) | _diverged(samples)
+
+
+def settled_period(samples: Array) -> Array:
+    """The period of a settled block of Poincare samples: 1 .. MAX_PERIOD, 0 (none), or -1
+    (unbounded)."""
+    return jnp.where(_diverged(samples), -1, detect_period(samples))
 
 
 def polished(model, coef, p, samples, period, start, orbit: Orbit, minimal: bool = True,

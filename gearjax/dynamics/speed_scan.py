@@ -9,16 +9,60 @@ side, one per device.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import equinox as eqx
 import jax
 import jax.numpy as jnp
 from jax.sharding import Mesh, PartitionSpec
+from jaxtyping import Array
 
 from .contact import NonlinearModel, Params, sides, split_terms, switches
-from .shooting import MAX_PERIOD, POINCARE, Orbit, minimal_period, polished, settle, shoot_sampled
+from .shooting import (
+    MAX_PERIOD,
+    POINCARE,
+    minimal_period,
+    polished,
+    settle_blocks,
+    settled,
+    settled_period,
+    shoot_sampled,
+)
 from .switching import CycleStats, cycle, prepare
 
 _JUMP = 0.3  # a shot orbit further than this (relative) from the previous one is re-marched
+_SHOOT_GUESS, _SETTLE, _SHOOT_SETTLED, _FINAL, _DONE = range(5)
+"""The phases of a speed's loop (:class:`_Steps`): Newton from the guess; the march that
+settles a transient; Newton from the settled response; the pass over the orbit's cycles."""
+
+
+class _Steps(NamedTuple):
+    """The carry of a speed's loop: its ``phase``, the state ``x`` it marches or shoots from,
+    the period ``n`` to shoot (the previous one, then the settled one), the settling march's
+    Poincare block (``poincare``, ``block`` blocks done, ``j`` samples into this one), the
+    verdict ``orbit`` (x0, period, multipliers, stable, how: 1 shot, 2 marched) and the final
+    pass (``count`` cycles, ``i`` done; the first cycle's ``samples`` and ``stats``; each
+    cycle's end ``pts`` and DTE extremes ``lo``, ``hi``, free flight ``ff`` and back-side
+    contact ``bc``)."""
+
+    phase: Array
+    x: Array
+    n: Array
+    poincare: Array
+    block: Array
+    j: Array
+    orbit: tuple
+    count: Array
+    i: Array
+    samples: Array
+    stats: CycleStats
+    pts: Array
+    lo: Array
+    hi: Array
+    ff: Array
+    bc: Array
+
+
 _SECANT = 0.05
 """Two successive orbits closer than this (relative) lie on one branch: the next point's
 Newton starts from the secant through them (the parabola, where the one before is on the
@@ -74,73 +118,97 @@ def line(model: NonlinearModel, coef_grid, data_out, carry, inputs, settle_cycle
 
         def nonlinear(_):
             coef = prepare(model, coef_grid, p)  # a friction law and the maps at this speed
-
             # Newton from the previous orbit; if it fails, or lands far from the previous orbit
             # (it left its branch: big speed steps), march from the previous state, as a rig
-            # would, and shoot from there (find_orbit). Both shots are one Newton loop run
-            # once or twice, so the program holds one copy of it.
+            # would, until the transient has settled, and shoot from there (find_orbit); then
+            # one pass over the orbit's cycles. All of it is one loop (:class:`_Steps`) whose
+            # body either shoots or marches one cycle, so the program holds one copy of the
+            # Newton pass and one of the cycle (the march to settle and the final pass share
+            # it: a copy fewer to compile, about 1.7 s on a 2-core CPU)
             def accepted(o):
                 near = jnp.max(jnp.abs(o.x0 - start)) <= _JUMP * (1 + jnp.max(jnp.abs(start)))
                 return o.converged & o.stable & (near | ~have_prev)
 
-            def attempt(c):
-                k, _, samples, n, x, _ = c
-                samples, n, x = jax.lax.cond(
-                    k == 1, lambda _: settle(model, coef, p, start, settle_cycles),
-                    lambda _: (samples, n, x), None)
-                o, seen = shoot_sampled(model, coef, p, x, jnp.maximum(n, 1))
-                return k + 1, o, samples, n, x, seen
+            blocks = settle_blocks(settle_cycles)
 
-            def again(c):
-                return (c[0] == 0) | ((c[0] == 1) & ~accepted(c[1]))
+            def shot(c: _Steps) -> _Steps:
+                o, seen = shoot_sampled(model, coef, p, c.x, jnp.maximum(c.n, 1))
+                first = c.phase == _SHOOT_GUESS
+                to_settle = first & ~accepted(o)
+                # the first shot accepted, or the verdict on the orbit shot from the settled
+                # response (a period above 1 is reduced below, from the final pass's points)
+                f = polished(model, coef, p, c.poincare, c.n, c.x, o, minimal=False).orbit
+                v = jax.tree_util.tree_map(lambda a, b: jnp.where(first, a, b),
+                                           (o.x0, o.period, o.multipliers, o.stable),
+                                           (f.x0, f.period, f.multipliers, f.stable))
+                x0, period = v[0], v[1]
+                # a converged period-1 orbit: its samples and counts are those of Newton's
+                # last pass (within its step tolerance, relative 1e-11, of the orbit). Else
+                # the pass over the orbit's cycles (MAX_PERIOD of them where the period is
+                # above 1 or none was found): the Poincare points that reduce the period, and
+                # each cycle's extremes and contact counts
+                single = (period == 1) | (period < 0)
+                count = jnp.where((period == 1) & (o.period == 1) & o.converged, 0,
+                                  jnp.where(single, 1, MAX_PERIOD))
+                phase = jnp.where(to_settle, _SETTLE, jnp.where(count == 0, _DONE, _FINAL))
+                return c._replace(
+                    phase=phase, x=jnp.where(to_settle, start, x0),
+                    poincare=jnp.where(to_settle, jnp.broadcast_to(start, (POINCARE, 2)),
+                                       c.poincare),
+                    orbit=(*v, jnp.where(first, 1, 2)), count=count, samples=seen[0],
+                    stats=seen[1], pts=jnp.broadcast_to(x0, (MAX_PERIOD, 2)))
 
-            none = jnp.asarray(False)
-            blank = Orbit(x0=start, period=period_prev, multipliers=jnp.zeros(2, complex),
-                          stable=none, converged=none)
-            k, o, samples, n, x, seen = jax.lax.while_loop(
-                again, attempt, (jnp.asarray(0), blank, jnp.zeros((POINCARE, 2), start.dtype),
-                                 period_prev, guess,
-                                 (lin_samples, CycleStats(zero, zero, zero, zero))))
+            def march(c: _Steps) -> _Steps:
+                x1, s, st = cycle(model, coef, p, c.x)
 
-            def accept(_):
-                return o.x0, o.period, o.multipliers, o.stable, jnp.asarray(1)
+                def settling(c):  # the next of POINCARE samples; at a block's end, settled?
+                    pc = c.poincare.at[c.j].set(x1)
+                    full = c.j + 1 == POINCARE
+                    block = c.block + full
+                    done = full & ~((block <= blocks) & ~settled(pc))
+                    return c._replace(phase=jnp.where(done, _SHOOT_SETTLED, _SETTLE), x=x1,
+                                      n=jnp.where(done, settled_period(pc), c.n), poincare=pc,
+                                      block=block, j=jnp.where(full, 0, c.j + 1))
 
-            def march(_):
-                # (the period is reduced below, from the Poincare points taken there)
-                f = polished(model, coef, p, samples, n, x, o, minimal=False)
-                return (f.orbit.x0, f.orbit.period, f.orbit.multipliers, f.orbit.stable,
-                        jnp.asarray(2))
+                def final(c):  # the first cycle's samples, every cycle's end and extremes
+                    first = c.i == 0
+                    return c._replace(
+                        phase=jnp.where(c.i + 1 == c.count, _DONE, _FINAL), x=x1,
+                        samples=jnp.where(first, s, c.samples),
+                        stats=jax.tree_util.tree_map(lambda a, b: jnp.where(first, a, b),
+                                                     st, c.stats),
+                        pts=c.pts.at[c.i].set(x1), lo=c.lo.at[c.i].set(s[:, 0].min()),
+                        hi=c.hi.at[c.i].set(s[:, 0].max()),
+                        ff=c.ff.at[c.i].set(st.free_flight),
+                        bc=c.bc.at[c.i].set(st.back_contact), i=c.i + 1)
 
-            x0, period, lam, stable, how = jax.lax.cond(k == 2, march, accept, None)
-            # a converged period-1 orbit: its samples and counts are those of Newton's last
-            # pass (within its step tolerance, relative 1e-11, of the orbit). Else one pass
-            # over the orbit's cycles (MAX_PERIOD of them where the period is above 1 or none
-            # was found): the Poincare points that reduce the period, and each cycle's
-            # extremes and contact counts
-            shot = (period == 1) & (o.period == 1) & o.converged
-            single = (period == 1) | (period < 0)
-            count = jnp.where(shot, 0, jnp.where(single, 1, MAX_PERIOD))
+                return jax.lax.cond(c.phase == _SETTLE, settling, final, c)
 
-            def body(i, c):  # the first cycle's samples, every cycle's end state and extremes
-                x, s0, st0, pts, lo, hi, ff, bc = c
-                x1, s, st = cycle(model, coef, p, x)
-                first = i == 0
-                s0 = jnp.where(first, s, s0)
-                st0 = jax.tree_util.tree_map(lambda a, b: jnp.where(first, a, b), st, st0)
-                return (x1, s0, st0, pts.at[i].set(x1), lo.at[i].set(s[:, 0].min()),
-                        hi.at[i].set(s[:, 0].max()), ff.at[i].set(st.free_flight),
-                        bc.at[i].set(st.back_contact))
+            def step(c):
+                shooting = (c.phase == _SHOOT_GUESS) | (c.phase == _SHOOT_SETTLED)
+                return jax.lax.cond(shooting, shot, march, c)
 
+            none, k0 = jnp.asarray(False), jnp.asarray(0)
             flat = jnp.zeros(MAX_PERIOD, zero.dtype)
-            init = (x0, *seen, jnp.broadcast_to(x0, (MAX_PERIOD, 2)), flat, flat, flat, flat)
-            _, samples, stats, pts, lo, hi, ff, bc = jax.lax.fori_loop(0, count, body, init)
-            pts = jnp.where(single, jnp.broadcast_to(x0, (MAX_PERIOD, 2)), pts)
+            init = _Steps(phase=jnp.asarray(_SHOOT_GUESS), x=guess, n=period_prev,
+                          poincare=jnp.broadcast_to(start, (POINCARE, 2)), block=k0, j=k0,
+                          orbit=(start, period_prev, jnp.zeros(2, complex), none, k0),
+                          count=k0, i=k0, samples=lin_samples,
+                          stats=CycleStats(zero, zero, zero, zero),
+                          pts=jnp.broadcast_to(start, (MAX_PERIOD, 2)), lo=flat, hi=flat,
+                          ff=flat, bc=flat)
+            c = jax.lax.while_loop(lambda c: c.phase != _DONE, step, init)
+            x0, period, lam, stable, how = c.orbit
+            single = (period == 1) | (period < 0)
+            pts = jnp.where(single, jnp.broadcast_to(x0, (MAX_PERIOD, 2)), c.pts)
             period = jnp.where(period > 1, minimal_period(pts, x0, period), period)
             n_cycles = jnp.maximum(period, 1)
             use = jnp.arange(MAX_PERIOD) < n_cycles
-            many = (jnp.min(jnp.where(use, lo, jnp.inf)), jnp.max(jnp.where(use, hi, -jnp.inf)),
-                    jnp.sum(jnp.where(use, ff, 0)) / n_cycles, jnp.sum(jnp.where(use, bc, 0)))
-            return x0, period, lam, stable, how, samples, stats, pts, many
+            many = (jnp.min(jnp.where(use, c.lo, jnp.inf)),
+                    jnp.max(jnp.where(use, c.hi, -jnp.inf)),
+                    jnp.sum(jnp.where(use, c.ff, 0)) / n_cycles,
+                    jnp.sum(jnp.where(use, c.bc, 0)))
+            return x0, period, lam, stable, how, c.samples, c.stats, pts, many
 
         x0, period, lam, stable, how, samples, stats, pts, many = jax.lax.cond(
             use_linear, linear, nonlinear, None)
