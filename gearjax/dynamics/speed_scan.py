@@ -3,8 +3,10 @@
 The state is carried from one speed to the next, as on a test rig; at each speed the response
 is the linear steady state where that is exact, else Newton shooting from an extrapolation of
 the previous orbits, else a march that settles the transient and finds the period
-(:mod:`gearjax.sweep_nonlinear` describes the steps). :func:`lines` runs several lines side by
-side, one per device.
+(:mod:`gearjax.sweep_nonlinear` describes the steps). The nonlinear steps of a speed are one
+loop whose body either shoots or marches one cycle (:class:`_Steps`), so the compiled scan
+holds one copy of Newton's differentiated cycle and one of the plain cycle. :func:`lines`
+runs several lines side by side, one per device.
 """
 
 from __future__ import annotations
@@ -31,6 +33,11 @@ from .shooting import (
 from .switching import CycleStats, cycle, prepare
 
 _JUMP = 0.3  # a shot orbit further than this (relative) from the previous one is re-marched
+_SECANT = 0.05
+"""Two successive orbits closer than this (relative) lie on one branch: the next point's
+Newton starts from the secant through them (the parabola, where the one before is on the
+branch too)."""
+
 _SHOOT_GUESS, _SETTLE, _SHOOT_SETTLED, _FINAL, _DONE = range(5)
 """The phases of a speed's loop (:class:`_Steps`): Newton from the guess; the march that
 settles a transient; Newton from the settled response; the pass over the orbit's cycles."""
@@ -62,11 +69,6 @@ class _Steps(NamedTuple):
     ff: Array
     bc: Array
 
-
-_SECANT = 0.05
-"""Two successive orbits closer than this (relative) lie on one branch: the next point's
-Newton starts from the secant through them (the parabola, where the one before is on the
-branch too)."""
 
 def _forces(model: NonlinearModel, data_out, samples, p: Params):
     """Total mesh force over ``W`` at the output samples, and the contact sides there."""
