@@ -41,7 +41,8 @@ from .sweep_dataset import dataset, netcdf_bytes, save  # noqa: F401 (the public
 
 @stored_jit(label="the linear sweep's steady states")
 def _batch(model: DTEModel, coef, loss, speed, torque, mu, zeta, orders: int):
-    ss, power = steady_state_and_loss(model, Operating(speed, torque, mu, zeta), coef, loss)
+    ss, power = steady_state_and_loss(model, Operating(speed, torque, mu, zeta), coef, loss,
+                                      skip_frictionless=True)
     xs = model.static_deflection(torque)
     dte = jnp.where(ss.stable[:, None], ss.xi * xs[:, None], jnp.nan)
     power = jnp.where(ss.stable, power, jnp.nan)

@@ -89,10 +89,34 @@ def test_a_batched_solve_is_the_one_point_solve_at_every_point(variant):
         alone = float(mesh_power_loss(model, one, 64, grid=grid)[0])
         assert abs(float(power[k]) / alone - 1) < 1e-11 if mus[k] else float(power[k]) == 0.0
     assert float(power[2]) > 0
-    # a batch with no friction skips the loss pass: zero loss, the same steady states
+    # a batch with no friction may skip the loss pass (the sweep's): zero loss, the same
+    # steady states
     dry = Operating(speeds, torques, np.zeros_like(mus), zetas)
-    ss0, power0 = jax.jit(lambda op: steady_state_and_loss(model, op, coef, loss))(dry)
+    ss0, power0 = jax.jit(lambda op: steady_state_and_loss(model, op, coef, loss,
+                                                           skip_frictionless=True))(dry)
     ref0 = jax.jit(lambda op: steady_state(model, op, coef))(dry)
     assert np.all(np.asarray(power0) == 0.0)
     np.testing.assert_allclose(np.asarray(ss0.xi), np.asarray(ref0.xi), rtol=1e-12,
                                atol=1e-12 * np.abs(np.asarray(ref0.xi)).max())
+
+
+def test_loss_derivative_in_mu_at_zero_friction():
+    """By default the loss keeps its derivative at mu = 0 (the skip of frictionless batches is
+    only for callers that do not differentiate): d loss / d mu there is the loss per unit mu
+    of the frictionless steady state, checked against a small finite mu."""
+    pf = gearjax.load_preset("nasa-art")
+    model = DTEModel(build_stiffness(pf, "ideal"))
+    speeds = rpm(np.array([4000.0, 9000.0]))
+    torques, zetas = np.full(2, 226.0), np.full(2, 0.05)
+    grid = make_grid(model, speeds, 64, None, np.array([0.0, 1e-6]), zetas)
+    coef = cycle_coefficients(model, grid)
+    loss = loss_coefficients(model, coef)
+
+    def power(mu):
+        return steady_state_and_loss(model, Operating(speeds, torques, mu, zetas), coef,
+                                     loss)[1]
+
+    _, slope = jax.jit(lambda mu: jax.jvp(power, (mu,), (jnp.ones_like(mu),)))(np.zeros(2))
+    small = np.asarray(jax.jit(power)(np.full(2, 1e-6))) / 1e-6
+    assert np.all(np.asarray(slope) > 0)
+    np.testing.assert_allclose(np.asarray(slope), small, rtol=1e-4)

@@ -122,15 +122,18 @@ def _loss_integral(model: DTEModel, op: Operating, h, xe, ve, terms: LossCoeffic
 
 
 def steady_state_and_loss(model: DTEModel, op: Operating, coef: CycleCoefficients,
-                          loss: LossCoefficients):
+                          loss: LossCoefficients, skip_frictionless: bool = False):
     """The periodic steady state (:func:`~gearjax.dynamics.periodic.steady_state`) and its mean
-    mesh friction power loss (W) over one cycle, for one operating point or a batch; jittable.
+    mesh friction power loss (W) over one cycle, for one operating point or a batch; jittable
+    and differentiable.
 
     A second scan over the output intervals carries the steady state from phase 0 through
     every substep (its maps formed again from the grid, not held) and integrates the loss on
-    the way. Where every point of the batch is frictionless (``mu = 0``: no loss) that scan is
-    skipped (a ``lax.cond``; under ``vmap`` both branches run): on the paper grid the sweep's
-    chunk of the fastest speeds at ``mu = 0`` is such a batch."""
+    the way. With ``skip_frictionless`` that scan is skipped where every point of the batch is
+    frictionless (``mu = 0``: the loss is zero; a ``lax.cond``, and under ``vmap`` both
+    branches run), for callers that do not differentiate: the skipped loss's derivative with
+    respect to ``mu`` would be zero, not the loss's. The sweep skips it (on the paper grid its
+    chunk of the fastest speeds at ``mu = 0`` is such a batch)."""
     ss = steady_points_last(model, op, coef)
     m, q = coef.grid.h.shape
     rows = jax.tree_util.tree_map(  # (2, M q, slots) -> (M, 2, q, slots)
@@ -157,6 +160,8 @@ def steady_state_and_loss(model: DTEModel, op: Operating, coef: CycleCoefficient
                                      (grid_rows(coef), rows))
         return total
 
+    if not skip_frictionless:
+        return batch_first(ss), loss_scan()
     total = jax.lax.cond(jnp.any(op.mu != 0), loss_scan, lambda: jnp.zeros_like(ss.xi[0]))
     return batch_first(ss), total
 
