@@ -41,6 +41,7 @@ from jaxtyping import Array, ArrayLike, Float
 from .. import xnp
 from ..errors import GearInputError
 from ..geometry import GearPair, backlash, tooth_thickness_at
+from ..stiffness._model import distinct_phases
 from .model import DTEModel, friction_signs
 
 SWITCH_TOL = 1e-10
@@ -135,13 +136,9 @@ class NonlinearModel(eqx.Module):
         # a phase within round-off of one before it (or of the cycle's end) is that one: the
         # kept values are the ones the field jumps at, not rounded (rounded to 14 decimals,
         # the pitch point was declared 2.6e-15 before the friction reversal, so the first step
-        # after it straddled the reversal: at quasi-static speeds no step passed atol)
-        out: list[float] = []
-        for p in sorted(drive) + sorted(mirrored):  # (drive phases first: kept on a tie)
-            p = 0.0 if p > 1.0 - _SAME_PHASE else p
-            if all(abs(p - q) > _SAME_PHASE for q in out):
-                out.append(p)
-        return tuple(sorted(out))
+        # after it straddled the reversal: at quasi-static speeds no step passed atol); the
+        # drive phases come first, so they are kept on a tie
+        return tuple(sorted(distinct_phases([*sorted(drive), *sorted(mirrored)], _SAME_PHASE)))
 
     def slot_data(self, tau: ArrayLike, speed=None, torque=None) -> Array:
         """Per-slot terms at ``tau``, stacked on the last axis (see :data:`TERMS`).

@@ -130,17 +130,27 @@ def segment_nodes(breaks: ArrayLike, order: int) -> tuple[np.ndarray, np.ndarray
     return nodes.ravel(), (0.5 * (hi - lo) * w).ravel()
 
 
-def smooth_pieces(jumps, pieces: int = 16, tol: float = 1e-12) -> np.ndarray:
-    """Sorted phases in [0, 1]: the jumps (taken mod 1) and ``pieces`` equal parts, those
-    within ``tol`` of one already kept merged into it. The cycle's ends come first (a jump
-    within ``tol`` of 0 or 1 lies on them), then the jumps in increasing order, unrounded (a
-    piece ends exactly where the model declares a jump, not an ulp beside it, which would
-    leave a step that starts just after the jump straddling it), then the equal parts."""
-    kept = [0.0, 1.0]
-    for p in (*sorted(float(j) % 1.0 for j in jumps), *np.linspace(0.0, 1.0, pieces + 1)[1:-1]):
+def distinct_phases(phases, tol: float) -> list[float]:
+    """``phases`` taken mod 1, in the order given, each dropped where it lies within ``tol`` of
+    one kept before it; one within ``tol`` below 1 is 0, the cycle's start. Nothing is rounded:
+    the kept values are those given, so a caller lists first the ones that must win a tie."""
+    kept: list[float] = []
+    for p in phases:
+        p = float(p) % 1.0
+        p = 0.0 if p > 1.0 - tol else p
         if all(abs(p - q) > tol for q in kept):
-            kept.append(float(p))
-    return np.array(sorted(kept))
+            kept.append(p)
+    return kept
+
+
+def smooth_pieces(jumps, pieces: int = 16, tol: float = 1e-12) -> np.ndarray:
+    """Sorted phases in [0, 1]: the cycle's ends, the jumps and ``pieces`` equal parts, merged
+    by :func:`distinct_phases` in that order (a jump within ``tol`` of 0 or 1 lies on them; a
+    piece ends exactly where the model declares a jump, not an ulp beside it, which would leave
+    a step that starts just after the jump straddling it)."""
+    kept = distinct_phases([0.0, *sorted(float(j) % 1.0 for j in jumps),
+                            *np.linspace(0.0, 1.0, pieces + 1)[1:-1]], tol)
+    return np.array(sorted([*kept, 1.0]))
 
 
 def cycle_breaks(model: StiffnessModel, pieces: int = 16, extra=()) -> np.ndarray:
