@@ -260,14 +260,14 @@ def settle(model, coef, p, x_start, settle_cycles: int = 200):
     """The march of :func:`find_orbit`: ``(samples, period, start)``, the Poincare samples of
     the settled response, the period they repeat with (0: none, -1: unbounded) and the
     state to shoot from. It marches blocks of ``POINCARE`` cycles, the first from
-    ``x_start``, until a block has settled (:func:`settled`) or ``settle_blocks`` more have
-    run."""
+    ``x_start``, until a block has settled (:func:`settled_period` not 0) or
+    ``settle_blocks`` more have run."""
     coef = prepare(model, coef, p)
     blocks = settle_blocks(settle_cycles)
 
     def cond(c):
         k, samples = c
-        return (k == 0) | ((k <= blocks) & ~settled(samples))
+        return (k == 0) | ((k <= blocks) & (settled_period(samples) == 0))
 
     def body(c):  # the first block starts from x_start
         k, samples = c
@@ -284,20 +284,11 @@ def settle_blocks(settle_cycles):
     return jnp.maximum(1, -(-jnp.asarray(settle_cycles) // POINCARE))
 
 
-def _diverged(samples: Array) -> Array:
-    return ~jnp.all(jnp.isfinite(samples)) | (jnp.max(jnp.abs(samples[:, 0])) > UNBOUNDED)
-
-
-def settled(samples: Array) -> Array:
-    """Whether a block of Poincare samples ends :func:`settle`'s march: they repeat with a
-    period, or the response is unbounded."""
-    return (detect_period(samples) > 0) | _diverged(samples)
-
-
 def settled_period(samples: Array) -> Array:
-    """The period of a settled block of Poincare samples: 1 .. MAX_PERIOD, 0 (none), or -1
-    (unbounded)."""
-    return jnp.where(_diverged(samples), -1, detect_period(samples))
+    """The period of a block of Poincare samples: 1 .. MAX_PERIOD, -1 where the response is
+    unbounded, 0 where neither (not settled: :func:`settle` marches on)."""
+    diverged = ~jnp.all(jnp.isfinite(samples)) | (jnp.max(jnp.abs(samples[:, 0])) > UNBOUNDED)
+    return jnp.where(diverged, -1, detect_period(samples))
 
 
 def polished(model, coef, p, samples, period, start, orbit: Orbit, minimal: bool = True,

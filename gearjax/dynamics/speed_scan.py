@@ -26,7 +26,6 @@ from .shooting import (
     minimal_period,
     polished,
     settle_blocks,
-    settled,
     settled_period,
     shoot_sampled,
 )
@@ -167,9 +166,10 @@ def line(model: NonlinearModel, coef_grid, data_out, carry, inputs, settle_cycle
                     pc = c.poincare.at[c.j].set(x1)
                     full = c.j + 1 == POINCARE
                     block = c.block + full
-                    done = full & ~((block <= blocks) & ~settled(pc))
+                    period = settled_period(pc)
+                    done = full & ~((block <= blocks) & (period == 0))
                     return c._replace(phase=jnp.where(done, _SHOOT_SETTLED, _SETTLE), x=x1,
-                                      n=jnp.where(done, settled_period(pc), c.n), poincare=pc,
+                                      n=jnp.where(done, period, c.n), poincare=pc,
                                       block=block, j=jnp.where(full, 0, c.j + 1))
 
                 def final(c):  # the first cycle's samples, every cycle's end and extremes
