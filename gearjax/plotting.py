@@ -1,4 +1,5 @@
 """Matplotlib figures. Each function takes ``ax=None`` and returns its Axes (or Figure).
+The nonlinear sweep's figures are in :mod:`gearjax.plotting_nonlinear`.
 
 Not imported by ``gearjax/__init__``: import ``gearjax.plotting`` where figures are wanted.
 """
@@ -9,7 +10,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 
-def _axes(ax):
+def make_axes(ax):
+    """``ax``, or the Axes of a new figure (7 x 4 in, constrained layout) where it is None."""
     if ax is None:
         _, ax = plt.subplots(figsize=(7, 4), layout="constrained")
     return ax
@@ -17,7 +19,7 @@ def _axes(ax):
 
 def stiffness_history(phase, total, pairs=None, labels=None, ax=None, **kw):
     """Total and per-pair mesh stiffness over one mesh cycle (N/m shown as N/um)."""
-    ax = _axes(ax)
+    ax = make_axes(ax)
     ax.plot(phase, np.asarray(total) / 1e6, lw=2, label=kw.pop("label", "total"), **kw)
     if pairs is not None:
         pairs = np.asarray(pairs)
@@ -52,7 +54,7 @@ def slot_label(phase, k) -> str:
 
 def dte_history(x, dte, ax=None, xlabel="mesh phase t / t_c", **kw):
     """DTE (shown in um) against phase or time."""
-    ax = _axes(ax)
+    ax = make_axes(ax)
     ax.plot(x, np.asarray(dte) * 1e6, **kw)
     ax.set_xlabel(xlabel)
     ax.set_ylabel("DTE (um)")
@@ -99,17 +101,18 @@ def _what(variable):
 def order_map(ds, mu, ax=None, vmin=None, vmax=None, variable="order_amplitude_m"):
     """Order vs pinion rpm colormap of log10 order amplitude of the DTE (the paper's Figs. 8,
     10) or of a six-DOF force (``variable``, e.g. ``pinion_bearing_oloa_order_amplitude_n``)."""
-    ax = _axes(ax)
+    ax = make_axes(ax)
     what, unit = _what(variable)
     amp = ds[variable].sel(mu=mu)
     mesh = ax.pcolormesh(ds.speed_rpm, ds.order, _log10(amp).T, shading="nearest",
                          cmap="viridis", vmin=vmin, vmax=vmax)
     ax.figure.colorbar(mesh, ax=ax, label=f"log10({what} amplitude / {unit})")
     if not np.isfinite(_log10(amp)).any():
-        ax.text(0.5, 0.5, f"no {what} at {_mu(ds, mu)}", transform=ax.transAxes, ha="center")
+        ax.text(0.5, 0.5, f"no {what} at {mu_label(ds, mu)}", transform=ax.transAxes,
+                ha="center")
     ax.set_xlabel("pinion speed (rpm)")
     ax.set_ylabel("mesh order")
-    ax.set_title(_title(ds, f"{what if what != 'DTE' else ''} order vs rpm, {_mu(ds, mu)}"
+    ax.set_title(_title(ds, f"{what if what != 'DTE' else ''} order vs rpm, {mu_label(ds, mu)}"
                         .strip()), fontsize=8 if what != "DTE" else 9)
     _mark_contact_loss(ax, ds, mu)
     return ax
@@ -121,7 +124,7 @@ def frequency_map(ds, mu, ax=None, vmin=None, vmax=None):
     The steady-state response is periodic in the mesh cycle, so its spectrum has lines at the
     mesh harmonics ``n f_m`` only; each is drawn at its frequency.
     """
-    ax = _axes(ax)
+    ax = make_axes(ax)
     amp = _log10(ds["order_amplitude_m"].sel(mu=mu))
     rpm = np.asarray(ds.speed_rpm)
     freq = np.asarray(ds.mesh_frequency_hz)[:, None] * np.asarray(ds.order)[None, :]
@@ -130,7 +133,7 @@ def frequency_map(ds, mu, ax=None, vmin=None, vmax=None):
     ax.figure.colorbar(sc, ax=ax, label="log10(DTE amplitude / m)")
     ax.set_xlabel("pinion speed (rpm)")
     ax.set_ylabel("frequency (kHz)")
-    ax.set_title(_title(ds, f"frequency vs rpm, {_mu(ds, mu)}"), fontsize=9)
+    ax.set_title(_title(ds, f"frequency vs rpm, {mu_label(ds, mu)}"), fontsize=9)
     if "natural_frequency_hz" in ds.attrs:
         ax.axhline(natural_frequency_hz(ds) / 1e3, color="red", lw=0.8, ls="--",
                    label="natural frequency")
@@ -165,7 +168,7 @@ def waterfall(ds, mu, ax=None):
     ax.set_xlabel("pinion speed (rpm)")
     ax.set_ylabel("mesh order")
     ax.set_zlabel("DTE amplitude (um)")
-    ax.set_title(_title(ds, f"waterfall, {_mu(ds, mu)}"), fontsize=9)
+    ax.set_title(_title(ds, f"waterfall, {mu_label(ds, mu)}"), fontsize=9)
     return ax
 
 
@@ -173,7 +176,7 @@ def difference_map(ds, mu, reference_mu=0.0, kind="order", ax=None,
                    variable="order_amplitude_m"):
     """``log10(A_mu / A_ref)`` of the DTE (or a six-DOF force: ``variable``) per mesh order
     (Fig. 12) or frequency (Fig. 13)."""
-    ax = _axes(ax)
+    ax = make_axes(ax)
     what, _ = _what(variable)
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = _log10(ds[variable].sel(mu=mu) / ds[variable].sel(mu=reference_mu))
@@ -200,12 +203,12 @@ def difference_map(ds, mu, reference_mu=0.0, kind="order", ax=None,
 
 def ptp_vs_speed(ds, ax=None):
     """Peak-to-peak DTE against speed, one line per mu (and per torque when swept)."""
-    ax = _axes(ax)
+    ax = make_axes(ax)
     torques = np.atleast_1d(ds.torque_n_m.values) if "torque_n_m" in ds.dims else [None]
     for t in torques:
         sel = ds if t is None else ds.sel(torque_n_m=t)
         for mu in np.atleast_1d(ds.mu.values):
-            label = _mu(ds, mu) + ("" if t is None else f", T = {t:.4g} N m")
+            label = mu_label(ds, mu) + ("" if t is None else f", T = {t:.4g} N m")
             ax.plot(sel.speed_rpm, sel["dte_ptp_m"].sel(mu=mu) * 1e6, label=label)
     ax.set_xlabel("pinion speed (rpm)")
     ax.set_ylabel("peak-to-peak DTE (um)")
@@ -219,7 +222,7 @@ def ptp_vs_speed(ds, ax=None):
 def efficiency_curves(ds, x="speed_rpm", ax=None):
     """Mesh efficiency against speed (or torque, ``x="torque_n_m"``), one line per mu (and
     per torque when swept against speed); mu = 0 is left out (no friction loss)."""
-    ax = _axes(ax)
+    ax = make_axes(ax)
     sel = ds
     if x == "torque_n_m" and "speed_rpm" in ds["efficiency"].dims:
         sel = ds.isel(speed_rpm=0)
@@ -230,7 +233,7 @@ def efficiency_curves(ds, x="speed_rpm", ax=None):
         for mu in np.atleast_1d(ds.mu.values):
             if mu == 0:
                 continue
-            label = _mu(ds, mu) + ("" if g is None else f", T = {g:.4g} N m")
+            label = mu_label(ds, mu) + ("" if g is None else f", T = {g:.4g} N m")
             xs = np.asarray(part[x])
             if x == "torque_n_m":
                 from .units import unit_factor
@@ -248,7 +251,7 @@ def efficiency_curves(ds, x="speed_rpm", ax=None):
 
 def ptp_vs_torque(ds, speed_rpm=None, ax=None):
     """Peak-to-peak DTE against pinion torque (the paper's Fig. 14), one line per mu."""
-    ax = _axes(ax)
+    ax = make_axes(ax)
     sel = ds if speed_rpm is None else ds.sel(speed_rpm=speed_rpm, method="nearest")
     if "speed_rpm" in sel["dte_ptp_m"].dims:
         sel = sel.isel(speed_rpm=0)
@@ -257,7 +260,7 @@ def ptp_vs_torque(ds, speed_rpm=None, ax=None):
     torque_lbf_in = np.asarray(sel.torque_n_m) / unit_factor("lbf*in", "torque")
     for mu, style in zip(np.atleast_1d(sel.mu.values), ("--", "-", ":", "-."), strict=False):
         ax.plot(torque_lbf_in, sel["dte_ptp_m"].sel(mu=mu) * 1e6, style, marker="o",
-                label=_mu(ds, mu))
+                label=mu_label(ds, mu))
     ax.set_xlabel("pinion torque (lbf in)")
     ax.set_ylabel("peak-to-peak DTE (um)")
     ax.set_title(_title(sel, f"{float(sel.speed_rpm):g} rpm"), fontsize=9)
@@ -271,7 +274,7 @@ def title(ds, what):
     return _title(ds, what)
 
 
-def _mu(ds, mu) -> str:
+def mu_label(ds, mu) -> str:
     """``mu = 0.1`` for the Coulomb law, ``xu-kahraman x 1`` for the scale on another law."""
     law = ds.attrs.get("friction_law", "Coulomb")
     if law.startswith("Coulomb"):
@@ -305,77 +308,6 @@ def _title(ds, what):
     return ", ".join(p for p in parts if p)
 
 
-def response_curves(ds, variable="dte_ptp_m", ax=None):
-    """Nonlinear response against speed, run-up (solid) and coast-down (dashed) per mu, the
-    linear mesh's peak-to-peak (thin grey) overlaid; jumps show where a branch ends."""
-    ax = _axes(ax)
-    scale, unit = (1e6, "um") if variable.endswith("_m") else (1.0, "")
-    rpm = np.asarray(ds.speed_rpm)
-    for i, mu in enumerate(np.atleast_1d(ds.mu.values)):
-        color = f"C{i}"
-        for d, ls in (("up", "-"), ("down", "--")):
-            if d in list(ds.direction.values):
-                y = np.asarray(ds[variable].sel(mu=mu, direction=d)) * scale
-                ax.plot(rpm, y, ls=ls, color=color, lw=1.2, label=f"mu = {float(mu):g}, {d}")
-        if variable == "dte_ptp_m":
-            lin = np.asarray(ds["dte_ptp_linear_m"].sel(mu=mu).isel(direction=0)) * scale
-            ax.plot(rpm, lin, color=color, lw=0.6, alpha=0.5, ls=":",
-                    label=f"mu = {float(mu):g}, linear mesh")
-    ax.set_yscale("log")
-    ax.set_xlabel("pinion speed (rpm)")
-    label = {"dte_ptp_m": "peak-to-peak DTE", "dynamic_factor": "dynamic factor (max F / W)"}
-    ax.set_ylabel(f"{label.get(variable, variable)}" + (f" ({unit})" if unit else ""))
-    ax.set_title(_title(ds, "nonlinear mesh"), fontsize=9)
-    ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=7)
-    return ax
-
-
-def bifurcation(ds, mu=None, ax=None):
-    """Poincare samples (DTE at phase 0 of successive cycles) against speed, both directions:
-    one dot per speed for period-1 orbits, n for period n, a cloud where no period is found."""
-    ax = _axes(ax)
-    mu = float(np.max(ds.mu.values)) if mu is None else mu
-    rpm = np.asarray(ds.speed_rpm)
-    for d, color in (("up", "C0"), ("down", "C3")):
-        if d not in list(ds.direction.values):
-            continue
-        pts = np.asarray(ds["poincare_dte_m"].sel(mu=mu, direction=d)) * 1e6
-        xx = np.broadcast_to(rpm[:, None], pts.shape)
-        ax.plot(xx.ravel(), pts.ravel(), ",", color=color, alpha=0.8)
-        ax.plot([], [], ".", color=color, label=d)
-    ax.set_xlabel("pinion speed (rpm)")
-    ax.set_ylabel("DTE at phase 0 (um)")
-    ax.set_title(_title(ds, f"Poincare samples, {_mu(ds, mu)}"), fontsize=9)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    return ax
-
-
-def free_flight_map(ds, ax=None):
-    """Fraction of the period with no flank in contact, against speed (per mu and direction);
-    back-side impacts marked with crosses."""
-    ax = _axes(ax)
-    rpm = np.asarray(ds.speed_rpm)
-    for i, mu in enumerate(np.atleast_1d(ds.mu.values)):
-        for d, ls in (("up", "-"), ("down", "--")):
-            if d not in list(ds.direction.values):
-                continue
-            sel = ds.sel(mu=mu, direction=d)
-            ax.plot(rpm, np.asarray(sel["free_flight_fraction"]), ls=ls, color=f"C{i}",
-                    label=f"mu = {float(mu):g}, {d}")
-            back = np.asarray(sel["back_contact"]) > 0
-            if back.any():
-                ax.plot(rpm[back], np.asarray(sel["free_flight_fraction"])[back], "x",
-                        color=f"C{i}", ms=3)
-    ax.set_xlabel("pinion speed (rpm)")
-    ax.set_ylabel("free-flight fraction of the period")
-    ax.set_title(_title(ds, "contact loss (x: back-side impacts)"), fontsize=9)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=7)
-    return ax
-
-
 def bearing_stiffness_curves(ds, mu=None):
     """Six-DOF sweep over bearing stiffness: peak-to-peak DTE and pinion bearing forces
     (LOA, OLOA) against speed, one line per stiffness, at ``mu`` (default the largest)."""
@@ -396,6 +328,6 @@ def bearing_stiffness_curves(ds, mu=None):
     import textwrap
 
     axes[0].set_title(textwrap.fill(_title(ds, f"six-DOF pair against bearing stiffness, "
-                                           f"{_mu(ds, mu)}"), 95), fontsize=9)
+                                           f"{mu_label(ds, mu)}"), 95), fontsize=9)
     _mark_contact_loss(axes[0], ds, mu)
     return fig

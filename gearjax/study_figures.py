@@ -12,7 +12,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from . import plotting
+from . import plotting, plotting_nonlinear
 
 Job = tuple[str, Callable]
 
@@ -212,11 +212,11 @@ def _nonlinear_jobs(ds) -> list[Job]:
         ds = ds.isel(damping_ratio=0)
     return [
         ("response_ptp.png", lambda: torque_panels(
-            ds, lambda one, ax: plotting.response_curves(one, "dte_ptp_m", ax))),
+            ds, lambda one, ax: plotting_nonlinear.response_curves(one, "dte_ptp_m", ax))),
         ("response_dynamic_factor.png", lambda: torque_panels(
-            ds, lambda one, ax: plotting.response_curves(one, "dynamic_factor", ax))),
+            ds, lambda one, ax: plotting_nonlinear.response_curves(one, "dynamic_factor", ax))),
         ("bifurcation.png", lambda: torque_panels(
-            ds, lambda one, ax: plotting.bifurcation(one, ax=ax))),
+            ds, lambda one, ax: plotting_nonlinear.bifurcation(one, ax=ax))),
         ("free_flight.png", lambda: torque_panels(
-            ds, lambda one, ax: plotting.free_flight_map(one, ax))),
+            ds, lambda one, ax: plotting_nonlinear.free_flight_map(one, ax))),
     ]

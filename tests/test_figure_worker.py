@@ -189,16 +189,59 @@ def test_the_maps_of_a_sweep_over_torques_show_each_torque(inputs):
 def test_more_torques_than_panels_are_spread_and_counted(inputs):
     import matplotlib.pyplot as plt
 
-    from gearjax import plotting
+    from gearjax import plotting_nonlinear
     from gearjax.study_figures import MAX_TORQUE_PANELS, torque_panels
 
     ds = _nonlinear_like(inputs["ds"]).isel(torque_n_m=[0, 1, 2, 0, 1, 2, 0, 1])
     ds = ds.assign_coords(torque_n_m=np.arange(1.0, 9.0) * 100)
-    fig = torque_panels(ds, lambda one, ax: plotting.free_flight_map(one, ax))
+    fig = torque_panels(ds, lambda one, ax: plotting_nonlinear.free_flight_map(one, ax))
     shown = [float(ax.get_title().split()[2]) for ax in fig.axes]
     assert len(shown) == MAX_TORQUE_PANELS and shown[0] == 100 and shown[-1] == 800
     assert f"({MAX_TORQUE_PANELS} of 8 torques shown)" in fig.get_suptitle()
     plt.close(fig)
+
+
+def test_log_axes_are_labelled_in_plain_numbers(inputs):
+    """The nonlinear response curves' log axes read 20, 30, 40, 60, 100, 200 um and 2, 3, 4,
+    6, 10 (a dynamic factor), not 2 x 10^1: every labelled tick in view is a plain number
+    equal to its tick, and the axes over about a decade label ticks between the decades."""
+    import matplotlib.pyplot as plt
+
+    from gearjax.study_figures import figure_jobs
+
+    ds = _nonlinear_like(inputs["ds"])
+    ramp = np.geomspace(1.0, 10.0, ds.sizes["speed_rpm"])
+    ptp = ds["dte_ptp_m"] * 0 + 20e-6 * _along_speed(ds, ramp)  # (20-200 um)
+    ds = ds.assign(dte_ptp_m=ptp, dte_ptp_linear_m=ptp * 0.9,
+                   dynamic_factor=ds["dynamic_factor"] * 0 + 1.2 * _along_speed(ds, ramp))
+    jobs = dict(figure_jobs(ds, (np.linspace(0, 1, 64, endpoint=False), np.ones((64, 2)))))
+    for name in ("response_ptp.png", "response_dynamic_factor.png"):
+        fig = jobs[name]()
+        fig.canvas.draw()
+        for ax in fig.axes:
+            assert ax.get_yscale() == "log", name
+            lo, hi = ax.get_ylim()
+            shown = {}
+            for locator, formatter in ((ax.yaxis.get_major_locator(),
+                                        ax.yaxis.get_major_formatter()),
+                                       (ax.yaxis.get_minor_locator(),
+                                        ax.yaxis.get_minor_formatter())):
+                locs = [v for v in locator() if lo <= v <= hi]
+                for v, text in zip(locs, formatter.format_ticks(locs), strict=True):
+                    if text:
+                        shown[v] = text
+            assert len(shown) >= 3, (name, shown)
+            for v, text in shown.items():
+                assert float(text.replace("\N{MINUS SIGN}", "-")) == pytest.approx(v), text
+            assert any(not float(np.log10(v)).is_integer() for v in shown), (name, shown)
+        plt.close(fig)
+
+
+def _along_speed(ds, values):
+    """``values`` (one per speed) as a DataArray on the speed axis."""
+    import xarray as xr
+
+    return xr.DataArray(values, dims="speed_rpm", coords={"speed_rpm": ds.speed_rpm})
 
 
 def test_every_title_of_a_study_fits_its_figure(inputs):
