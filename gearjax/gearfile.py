@@ -171,6 +171,8 @@ def load_preset(name: str) -> PairFile:
 
 def load_pair(path: str | Path) -> PairFile:
     """Load and validate a gear file."""
+    if not str(path).strip():  # (Path('') is the current folder)
+        raise GearInputError("--pair", str(path), "is empty: give a gear file (FILE.toml)")
     path = Path(path)
     text = read_text(path, "--pair")
     try:

@@ -111,7 +111,7 @@ def nonlinear_sweep(
     results: dict[str, np.ndarray] = {}
     n_lines = len(dirs) * torques.size * zetas.size * mus.size
     n_chunks = math.ceil(speeds.size / CHUNK)
-    bar = _progress(progress, n_lines * n_chunks)
+    bar = None  # (started once the first grid is made: a refused speed range is one line)
     try:
         first, models = None, []
         for it, t in enumerate(torques):
@@ -127,6 +127,8 @@ def nonlinear_sweep(
             # serves the whole sweep
             coef = compiled_coefficients(nl, make_switching_grid(
                 nl, m, substeps_for(nl, [float(np.min(omega))], zetas, m)))
+            if bar is None:
+                bar = _progress(progress, n_lines * n_chunks)
 
             # (the forces read the stiffness and error blocks only: any speed serves a law)
             data_out = nl.slot_data(jnp.arange(m) / m, float(omega[0]), float(t))
@@ -202,7 +204,8 @@ def nonlinear_sweep(
                     for k, v in line.items():
                         results.setdefault(k, {})[idir, it, iz, im] = v
     finally:  # a closed bar ends its line, so an interrupt message is last
-        bar.close()
+        if bar is not None:
+            bar.close()
     shape = (len(dirs), torques.size, zetas.size, mus.size)
     stacked = {}
     for k, parts in results.items():

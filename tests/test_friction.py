@@ -335,7 +335,7 @@ def test_cli_friction_laws(tmp_path, capsys):
     for extra, key in ((["--friction-law", "xu-kahraman", "--mu", "0.1"], "--mu"),
                        (["--friction-scale", "2"], "--friction-scale"),
                        (["--friction-law", "table"], "--friction-law"),
-                       (["--friction-law", "nope"], "friction_law"),
+                       (["--friction-law", "nope"], "--friction-law = 'nope'"),
                        (["--friction-law", "table", "--friction-table", str(tmp_path / "x.csv")],
                         "--friction-table"),
                        (["--slip-velocity", "3 kg"], "--slip-velocity")):

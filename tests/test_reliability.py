@@ -87,6 +87,20 @@ CASES = {
     "sweep too large": (["sweep", "--speed-rpm", "1:560000:1", "--mu", "0", "--out", "sw"],
                         None, 2, ["--speed-rpm", "--force"], ["sw"]),
     "empty --out": (["sweep", "--out", ""], None, 2, ["--out", "empty"], []),
+    "empty --preset": (["geometry", "--preset="], None, 2, ["--preset = ''", "unknown preset"],
+                       []),
+    "empty --pair": (["sweep", "--pair=", "--out", "sw"], None, 2, ["--pair = ''", "empty"],
+                     ["sw"]),
+    "empty --torque": (["sweep", "--torque=", "--out", "sw"], None, 2,
+                       ["--torque = ''", "empty"], ["sw"]),
+    "refused list, no note on its order": (["sweep", "--damping-ratio", "0.1,0,-0.1", "--out",
+                                            "sw"], None, 2, ["--damping-ratio", "[0, 100]"],
+                                           ["sw"]),
+    "sweep past 1e7 rpm": (["sweep", "--speed-rpm", "1000,2e7", "--out", "sw"], None, 2,
+                           ["--speed-rpm", "(0, 1e+07]"], ["sw"]),
+    "unknown friction law": (["simulate", "--preset", "nasa-art", "--speed-rpm", "3000",
+                              "--friction-law", "nope"], None, 2,
+                             ["--friction-law = 'nope'", "coulomb"], []),
     "speed 0.001 rpm": (["simulate", "--preset", "nasa-art", "--speed-rpm", "0.001",
                          "--contact", "linear"], None, 2,
                         ["--speed-rpm", "substeps", "are allowed", "rpm up"],
@@ -177,6 +191,18 @@ def test_battery(battery, name):
     assert not [f for f in left if f.endswith(".tmp") or "staging" in f or "lock" in f], left
     if rc:
         assert not left - {"cache"}, left  # bad input leaves nothing behind
+
+
+def test_a_speed_too_slow_for_the_substeps_is_one_line(tmp_path):
+    """A nonlinear sweep refused for its slowest speed (the substeps it would need) says so
+    in one line on stderr: no progress bar started before it (stdout has the sweep's
+    description), and no folder."""
+    result = _run(["sweep", "--speed-rpm", "0.001", "--out", "sw"], tmp_path)
+    assert result.returncode == 2, result.stderr[-2000:]
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and "--speed-rpm = '0.001'" in lines[0], result.stderr
+    assert "substeps" in lines[0] and "rpm up" in lines[0]
+    assert not (tmp_path / "sw").exists()
 
 
 def test_lists_sorted_deduplicated_and_lock(tmp_path):

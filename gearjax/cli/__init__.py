@@ -35,6 +35,7 @@ _LIBRARY_KEYS = {
     "speed": "--speed-rpm", "speed_rpm": "--speed-rpm", "mu": "--mu",
     "damping_ratio": "--damping-ratio", "torque": "--torque",
     "samples_per_cycle": "--samples-per-cycle", "cycles": "--cycles", "fit": "--fit",
+    "preset": "--preset", "friction_law": "--friction-law",
 }
 """Library argument names and the CLI options that set them, for error messages."""
 

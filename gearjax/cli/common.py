@@ -30,6 +30,9 @@ MAX_OUTPUT_BYTES = 2 * 2**30
 MAX_LIST = 1_000_000
 """Largest list or range accepted at all (a bigger one would not fit in memory)."""
 
+MAX_SPEED_RPM = 1e7
+"""Fastest pinion speed any command accepts (rpm); the slowest is set by the substep limit."""
+
 
 class Parser(argparse.ArgumentParser):
     def error(self, message: str):  # one line, exit 2, no usage block
@@ -65,7 +68,7 @@ def load(args):
     from ..design import resolve_elasticity
     from ..gearfile import load_pair, load_preset
 
-    pair_file = load_preset(args.preset) if args.preset else load_pair(args.pair)
+    pair_file = (load_preset(args.preset) if args.preset is not None else load_pair(args.pair))
     choice = getattr(args, "tooth_elasticity", None)
     if choice is not None:
         pair = pair_file.pair
@@ -329,10 +332,11 @@ def _float(option: str, text: str) -> float | None:
         return None
 
 
-def range_or_list(option: str, text: str) -> np.ndarray:
-    """``START:STOP:STEP`` (STOP included) or a comma list, as floats; sorted, unique."""
+def range_or_list(option: str, text: str, valid=None, allowed: str = "") -> np.ndarray:
+    """``START:STOP:STEP`` (STOP included) or a comma list, as floats; sorted, unique; every
+    value ``valid`` (where given; else refused, ``allowed`` saying what is)."""
     if ":" not in text:
-        return np.asarray(number_list(option, text))
+        return np.asarray(number_list(option, text, valid=valid, allowed=allowed))
     parts = [_float(option, x) for x in text.split(":")]
     if len(parts) != 3 or None in parts:
         raise GearInputError(option, text, "must be START:STOP:STEP (STOP included, STEP > 0) "
@@ -346,13 +350,20 @@ def range_or_list(option: str, text: str) -> np.ndarray:
     if count > MAX_LIST:
         raise GearInputError(option, text, f"gives {count:.4g} values; at most {MAX_LIST:,} "
                              f"(STEP at least {(stop - start) / (MAX_LIST - 1):.4g})")
-    return start + step * np.arange(count)
+    values = start + step * np.arange(count)
+    if valid is not None and not all(valid(v) for v in values):
+        raise GearInputError(option, text, allowed)
+    return values
 
 
-def number_list(option: str, text: str, dimension: str | None = None, sort: bool = True
-                ) -> tuple[float, ...]:
+def number_list(option: str, text: str, dimension: str | None = None, sort: bool = True,
+                valid=None, allowed: str = "") -> tuple[float, ...]:
     """A comma-separated list of numbers (or quantities of ``dimension``); sorted and unique
-    unless ``sort`` is false (then in the order given)."""
+    unless ``sort`` is false (then in the order given). Where ``valid`` is given, a value for
+    which it is false is refused (``allowed`` says what is), before any note on the order: a
+    refused list gets its one error line alone."""
+    if not text.strip():
+        raise GearInputError(option, text, "is empty: give a value or a comma-separated list")
     items = text.split(",")
     if len(items) > MAX_LIST:
         raise GearInputError(option, f"{len(items)} values", f"at most {MAX_LIST:,} values")
@@ -370,6 +381,8 @@ def number_list(option: str, text: str, dimension: str | None = None, sort: bool
         if not math.isfinite(value):
             raise GearInputError(option, item, "must be finite")
         values.append(value)
+    if valid is not None and not all(valid(v) for v in values):
+        raise GearInputError(option, text, allowed)
     if not sort:
         return tuple(values)
     unique = sorted(set(values))

@@ -12,6 +12,7 @@ import numpy as np
 
 from .common import (
     LOSS_ABOVE_INPUT,
+    MAX_SPEED_RPM,
     add_friction_options,
     add_output_options,
     add_pair_options,
@@ -35,9 +36,6 @@ from .common import (
 )
 from .contact import add_contact_options, contact_for, start_state
 from .six_dof import add_dof_options, bearings_for, resolve_contact
-
-MAX_SPEED_RPM = 1e7
-"""Fastest pinion speed accepted (rpm); the slowest is set by the substep limit."""
 
 MAX_SAMPLES = 65536
 MAX_MARCH_SAMPLES = 20_000_000

@@ -16,6 +16,7 @@ from ..errors import GearInputError
 from .common import (
     LOSS_ABOVE_INPUT,
     MAX_OUTPUT_BYTES,
+    MAX_SPEED_RPM,
     MAX_SWEEP_POINTS,
     add_friction_options,
     add_pair_options,
@@ -71,10 +72,11 @@ def add_parser(sub) -> None:
     p.set_defaults(func=run)
 
 
-def _positive(option, text, values):
-    if not all(v > 0 for v in values):
-        raise GearInputError(option, text, "values must be greater than zero")
-    return values
+_POSITIVE = {"valid": lambda v: v > 0, "allowed": "values must be greater than zero"}
+
+
+def _within(high: float) -> dict:
+    return {"valid": lambda v: 0 <= v <= high, "allowed": f"values must lie in [0, {high:g}]"}
 
 
 def _estimate(args, points: int, n: int, quiet: bool) -> None:
@@ -110,24 +112,20 @@ def run(args) -> None:
     from ..study import StudySettings, paper_mean_stiffness, run_study
 
     start = time.perf_counter()
-    if not args.preset and not args.pair:
+    if args.preset is None and args.pair is None:  # ('' is refused, not taken as unset)
         args.preset = "nasa-art"
     explicit_contact = args.contact
     resolve_contact(args)
     n = integer("--samples-per-cycle", args.samples_per_cycle, 8, MAX_SAMPLES)
-    speeds = _positive("--speed-rpm", args.speed_rpm, range_or_list("--speed-rpm",
-                                                                    args.speed_rpm))
+    speeds = range_or_list("--speed-rpm", args.speed_rpm, valid=lambda v: 0 < v <= MAX_SPEED_RPM,
+                           allowed=f"speeds must lie in (0, {MAX_SPEED_RPM:g}] rpm")
     pair_file = load(args)
     law = friction_law(args, pair_file)
     mu_option, mu_text = friction_values(args, law, "0,0.1")
-    mus = number_list(mu_option, mu_text)
-    zetas = number_list("--damping-ratio", args.damping_ratio)
-    for option, text, values, high in ((mu_option, mu_text, mus, 10.0),
-                                       ("--damping-ratio", args.damping_ratio, zetas, 100.0)):
-        if not all(0 <= v <= high for v in values):
-            raise GearInputError(option, text, f"values must lie in [0, {high:g}]")
-    torques = (_positive("--torque", args.torque, number_list("--torque", args.torque, "torque"))
-               if args.torque else None)
+    mus = number_list(mu_option, mu_text, **_within(10.0))
+    zetas = number_list("--damping-ratio", args.damping_ratio, **_within(100.0))
+    torques = (number_list("--torque", args.torque, "torque", **_POSITIVE)
+               if args.torque is not None else None)
     cases = (len(args.bearing_stiffness.split(","))
              if args.dof == "6" and args.bearing_stiffness else 1)
     _estimate(args, len(speeds) * len(mus) * len(zetas) * len(torques or (1,)) * cases, n,
