@@ -32,9 +32,9 @@ from jax.sharding import Mesh, NamedSharding, PartitionSpec
 from .dynamics.efficiency import efficiency, loss_coefficients, steady_state_and_loss
 from .dynamics.model import DTEModel, Operating, check_load, check_operating
 from .dynamics.periodic import cycle_coefficients
-from .dynamics.post import order_amplitudes
-from .dynamics.substeps import make_grid, substeps_by_speed
-from .errors import GearInputError
+from .dynamics.post import check_orders, order_amplitudes
+from .dynamics.substeps import check_samples_per_cycle, make_grid, substeps_by_speed
+from .errors import GearInputError, check_count
 from .stored import stored_jit
 from .sweep_dataset import dataset, netcdf_bytes, save  # noqa: F401 (the public names)
 
@@ -138,6 +138,9 @@ def sweep(
         (phase), ``<force>_ptp_n`` and ``<force>_order_amplitude_n``.
     """
     speeds, mus, zetas, torques = grid_values(speed_rpm, mu, damping_ratio, torque)
+    check_count("chunk_size", chunk_size)
+    check_samples_per_cycle(samples_per_cycle)
+    check_orders(orders, samples_per_cycle)
     devices = list(devices or jax.devices())
     mesh = Mesh(np.array(devices), ("points",))
     sharding = NamedSharding(mesh, PartitionSpec("points"))

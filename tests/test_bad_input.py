@@ -169,3 +169,38 @@ def test_too_slow_a_speed_names_the_slowest_that_fits(pair):
     assert f"at most {MAX_SUBSTEPS_PER_CYCLE:,} are allowed" in text
     slowest = float(text.split("use speeds from about ")[1].split(" rpm up")[0])
     make_grid(model, rpm(1.01 * slowest), 256, None, 0.1, 0.05)  # that speed does fit
+
+
+@pytest.mark.parametrize("call, key, words", [
+    (lambda sweep, m: sweep(m, [1000.0], torque=[200.0], chunk_size=0), "chunk_size", ">= 1"),
+    (lambda sweep, m: sweep(m, [1000.0], torque=[200.0], orders=0), "orders", ">= 1"),
+    (lambda sweep, m: sweep(m, [1000.0], torque=[200.0], orders=500), "orders",
+     "1000 samples per cycle"),
+    (lambda sweep, m: sweep(m, [1000.0], torque=[200.0], substeps=0), "substeps", "jumps need"),
+], ids=["chunk_size 0", "orders 0", "orders past Nyquist", "substeps 0"])
+def test_bad_sweep_arguments_api(pair, call, key, words):
+    """Sweep arguments out of range: a GearInputError naming the argument, before anything
+    is solved (a ZeroDivisionError, an empty order axis and two plain ValueErrors before)."""
+    from gearjax.dynamics import DTEModel
+    from gearjax.stiffness import EqualSharing
+    from gearjax.sweep import sweep
+
+    with pytest.raises(GearInputError) as info:
+        call(sweep, DTEModel(EqualSharing(pair, 2e9)))
+    assert info.value.key == key and words in str(info.value)
+
+
+@pytest.mark.parametrize("mean", [-2e9, float("nan"), 0.0])
+def test_a_stiffness_without_a_positive_mean_is_refused(pair, mean):
+    """A stiffness whose mean is not a finite number > 0 is refused where it is built (the
+    equal-sharing model) and where a model of it is (any stiffness: a scaled table of
+    negative values here), instead of being solved."""
+    from gearjax.dynamics import DTEModel
+    from gearjax.stiffness import EqualSharing, Scaled
+
+    with pytest.raises(GearInputError, match="finite number > 0") as info:
+        EqualSharing(pair, mean)
+    assert info.value.key == "mean_stiffness"
+    with pytest.raises(GearInputError, match="finite number > 0") as info:
+        DTEModel(Scaled(base=EqualSharing(pair, 2e9), factor=mean / 2e9))
+    assert info.value.key == "stiffness"

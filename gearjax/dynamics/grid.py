@@ -15,6 +15,7 @@ import equinox as eqx
 import numpy as np
 from jaxtyping import Array, Float
 
+from ..errors import GearInputError
 from ..stiffness._model import smooth_pieces
 
 PIECES = 16  # the coefficients are interpolated on pieces at most 1/PIECES cycle long
@@ -109,9 +110,9 @@ def build_grid(jumps, samples_per_cycle: int, substeps: int, *,
     inside = _jumps_inside(jumps, m)
     need = _fewest(inside)
     if not ragged and q < need:
-        raise ValueError(f"substeps={q} is below the {need} the jumps need")
+        raise GearInputError("substeps", q, f"is below the {need} the jumps need")
     if q < 1:
-        raise ValueError(f"substeps={q} must be at least 1")
+        raise GearInputError("substeps", q, "must be at least 1")
     cut = {k: _split([k / m, *js, (k + 1) / m], q, ragged) for k, js in inside.items()}
     width = max([q, *(len(r[0]) for r in cut.values())])
     # the intervals without a jump: q equal substeps (as _split cuts them)

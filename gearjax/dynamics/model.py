@@ -32,6 +32,7 @@ from .. import xnp
 from ..errors import GearInputError
 from ..friction import Coulomb, FrictionLaw
 from ..stiffness import StiffnessModel, mean_stiffness
+from ..stiffness._model import check_positive_mean
 from ..stored import stored_jit
 
 
@@ -94,6 +95,8 @@ class DTEModel(eqx.Module):
                 raise GearInputError("mean", mean, "must be the mean mesh stiffness, a finite "
                                      "number > 0 (N/m)")
         self.mean_stiffness = mean_stiffness(stiffness) if mean is None else jnp.asarray(mean)
+        if mean is None:  # (a stiffness of negative or NaN values: refused, not solved)
+            check_positive_mean("stiffness", self.mean_stiffness)
         self.friction_on_elastic_only = bool(friction_on_elastic_only)
         self.profile_error = profile_error
         self.friction = Coulomb() if friction is None else friction

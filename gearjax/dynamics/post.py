@@ -6,6 +6,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike
 
+from ..errors import GearInputError, check_count
 from ..xnp import namespace
 from .model import DTEModel, Operating, friction_signs
 
@@ -19,6 +20,15 @@ def dte_statistics(dte: ArrayLike) -> dict[str, Array]:
             "rms": xp.sqrt(xp.mean((dte - mean[..., None]) ** 2, -1))}
 
 
+def check_orders(orders: int, samples_per_cycle: int) -> None:
+    """Refuse a number of mesh orders that is not a whole number >= 1 or that one cycle of
+    ``samples_per_cycle`` samples cannot resolve (below its Nyquist order)."""
+    check_count("orders", orders)
+    if orders >= samples_per_cycle // 2:
+        raise GearInputError("orders", orders, f"needs more than {2 * orders} samples per "
+                             f"cycle (here {samples_per_cycle})")
+
+
 def order_amplitudes(dte_cycle: ArrayLike, orders: int = 10) -> Array:
     """Amplitudes (m) of mesh orders ``1 .. orders`` of one periodic cycle of uniform samples.
 
@@ -27,8 +37,7 @@ def order_amplitudes(dte_cycle: ArrayLike, orders: int = 10) -> Array:
     xp = namespace(dte_cycle)
     dte_cycle = xp.asarray(dte_cycle)
     m = dte_cycle.shape[-1]
-    if orders >= m // 2:
-        raise ValueError(f"orders={orders} needs more than {2 * orders} samples per cycle")
+    check_orders(orders, m)
     spec = xp.fft.rfft(dte_cycle, axis=-1)
     return 2 * xp.abs(spec[..., 1:orders + 1]) / m
 

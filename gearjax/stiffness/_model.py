@@ -18,6 +18,7 @@ import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
 from .. import xnp
+from ..errors import GearInputError
 from ..geometry import GearPair
 from ..stored import stored_jit
 
@@ -167,6 +168,18 @@ def mean_stiffness(model: StiffnessModel, order: int = 12) -> Array:
     k = evaluate(model, jnp.asarray(nodes))
     xp = xnp.eager_namespace(k)  # (a NumPy scalar for a concrete model)
     return xp.sum(weights * xp.asarray(k).sum(-1))
+
+
+def check_positive_mean(key: str, mean) -> None:
+    """Refuse a concrete mean stiffness that is not a finite number > 0 (N/m); a traced one
+    cannot be checked here (its concrete value was, where the model was built)."""
+    try:
+        value = np.asarray(mean, dtype=float)
+    except Exception:  # (traced)
+        return
+    if value.shape != () or not (np.isfinite(value) and value > 0):
+        raise GearInputError(key, value.tolist(), "the mean mesh stiffness must be a finite "
+                             "number > 0 (N/m)")
 
 
 def scale_to_mean(model: StiffnessModel, mean: ArrayLike) -> Scaled:

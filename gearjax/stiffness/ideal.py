@@ -11,7 +11,7 @@ import jax.numpy as jnp
 from jaxtyping import Array, Float
 
 from ..geometry import GearPair
-from ._model import StiffnessModel, contact_slots, path_mask
+from ._model import StiffnessModel, check_positive_mean, contact_slots, path_mask
 
 
 class EqualSharing(StiffnessModel):
@@ -24,6 +24,7 @@ class EqualSharing(StiffnessModel):
     def __init__(self, pair: GearPair, mean_stiffness):
         self.pair = pair
         self.mean_stiffness = jnp.asarray(mean_stiffness, dtype=float)
+        check_positive_mean("mean_stiffness", self.mean_stiffness)
         self.slots = contact_slots(pair)
 
     def pair_stiffness(self, tau):
