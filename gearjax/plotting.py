@@ -71,16 +71,19 @@ def _log10(x):
 
 
 def _mark_contact_loss(ax, ds, mu=None):
-    """Tick the speeds where a flank unloads (any mu when ``mu`` is None) above the axes."""
+    """Tick the speeds where a flank unloads above the axes: at ``mu`` (any mu where None), on
+    any torque; where the ticks join several curves, the legend says so."""
     if "contact_loss" not in ds:
         return
-    lost = ds["contact_loss"] if mu is None else ds["contact_loss"].sel(mu=mu)
-    extra = [d for d in lost.dims if d != "speed_rpm"]
-    lost = np.asarray(lost.any(extra) if extra else lost).astype(bool)
+    lost_all = ds["contact_loss"] if mu is None else ds["contact_loss"].sel(mu=mu)
+    extra = [d for d in lost_all.dims if d != "speed_rpm"]
+    lost = np.asarray(lost_all.any(extra) if extra else lost_all).astype(bool)
     if lost.any():
         rpm = np.asarray(ds.speed_rpm)
         label = ("contact loss (free flight)" if "backlash_m" in ds.attrs
                  else "teeth separate (linear model invalid)")
+        if any(lost_all.sizes[d] > 1 for d in extra):  # (the marks are the union)
+            label += ", on any curve"
         ax.plot(rpm[lost], np.full(lost.sum(), ax.get_ylim()[1]), "|", color="red", ms=8,
                 clip_on=False, label=label)
         ax.legend(loc="upper left", fontsize=8)

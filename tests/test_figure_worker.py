@@ -201,6 +201,27 @@ def test_more_torques_than_panels_are_spread_and_counted(inputs):
     plt.close(fig)
 
 
+def test_contact_loss_marks_say_when_they_join_curves(inputs):
+    """The contact-loss ticks of a figure with several curves (three torques, two mu) are
+    the speeds where any curve loses contact, and the legend says so; on one curve's figure
+    they are that curve's."""
+    import matplotlib.pyplot as plt
+
+    from gearjax import plotting
+
+    ds = inputs["ds"].copy()
+    lost = ds["contact_loss"].copy(data=np.zeros(ds["contact_loss"].shape, bool))
+    lost.loc[{"torque_n_m": 300.0, "mu": 0.1, "speed_rpm": 6000.0}] = True
+    ds["contact_loss"] = lost
+    for data, suffix in ((ds, ", on any curve"),
+                         (ds.sel(torque_n_m=300.0, mu=[0.1]), "")):
+        ax = plotting.ptp_vs_speed(data)
+        marks = [line for line in ax.get_lines() if line.get_marker() == "|"]
+        assert len(marks) == 1 and list(marks[0].get_xdata()) == [6000.0]
+        assert marks[0].get_label() == "teeth separate (linear model invalid)" + suffix
+        plt.close(ax.figure)
+
+
 def test_log_axes_are_labelled_in_plain_numbers(inputs):
     """The nonlinear response curves' log axes read 20, 30, 40, 60, 100, 200 um and 2, 3, 4,
     6, 10 (a dynamic factor), not 2 x 10^1: every labelled tick in view is a plain number
