@@ -86,7 +86,7 @@ def _mark_contact_loss(ax, ds, mu=None):
             label += ", on any curve"
         ax.plot(rpm[lost], np.full(lost.sum(), ax.get_ylim()[1]), "|", color="red", ms=8,
                 clip_on=False, label=label)
-        ax.legend(loc="upper left", fontsize=8)
+        ax.legend(fontsize=8)  # (placed clear of the curves and of the ticks)
 
 
 def _what(variable):
@@ -140,7 +140,7 @@ def frequency_map(ds, mu, ax=None, vmin=None, vmax=None):
     if "natural_frequency_hz" in ds.attrs:
         ax.axhline(natural_frequency_hz(ds) / 1e3, color="red", lw=0.8, ls="--",
                    label="natural frequency")
-        ax.legend(loc="upper left", fontsize=8)
+        ax.legend(fontsize=8)  # (placed clear of the curves and of the ticks)
     _mark_contact_loss(ax, ds, mu)
     return ax
 

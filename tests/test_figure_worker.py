@@ -222,6 +222,25 @@ def test_contact_loss_marks_say_when_they_join_curves(inputs):
         plt.close(ax.figure)
 
 
+def test_the_legend_leaves_the_contact_loss_ticks_visible(inputs):
+    """Contact lost at the slowest speed, whose tick sits in the axes' top-left corner: the
+    legend is placed clear of it (it was pinned to the upper left, over the tick)."""
+    import matplotlib.pyplot as plt
+
+    from gearjax import plotting
+
+    ds = inputs["ds"].sel(torque_n_m=200.0)
+    lost = ds["contact_loss"].copy(data=np.zeros(ds["contact_loss"].shape, bool))
+    lost.loc[{"speed_rpm": 2000.0}] = True
+    ax = plotting.ptp_vs_speed(ds.assign(contact_loss=lost))
+    ax.figure.canvas.draw()
+    box = ax.get_legend().get_window_extent()
+    mark = next(line for line in ax.get_lines() if line.get_marker() == "|")
+    for x, y in ax.transData.transform(np.c_[mark.get_xdata(), mark.get_ydata()]):
+        assert not box.contains(x, y), (box, x, y)
+    plt.close(ax.figure)
+
+
 def test_log_axes_are_labelled_in_plain_numbers(inputs):
     """The nonlinear response curves' log axes read 20, 30, 40, 60, 100, 200 um and 2, 3, 4,
     6, 10 (a dynamic factor), not 2 x 10^1: every labelled tick in view is a plain number
