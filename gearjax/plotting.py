@@ -70,9 +70,13 @@ def _log10(x):
         return np.log10(np.where(x > 0, x, np.nan))
 
 
+_AXIS_NAMES = {"torque_n_m": "torque", "bearing_stiffness_n_per_m": "bearing stiffness",
+               "damping_ratio": "damping ratio"}
+
+
 def _mark_contact_loss(ax, ds, mu=None):
-    """Tick the speeds where a flank unloads above the axes: at ``mu`` (any mu where None), on
-    any torque; where the ticks join several curves, the legend says so."""
+    """Tick the speeds where a flank unloads above the axes: at ``mu`` (any mu where None), at
+    any torque; where the ticks join several values of an axis, the legend names it."""
     if "contact_loss" not in ds:
         return
     lost_all = ds["contact_loss"] if mu is None else ds["contact_loss"].sel(mu=mu)
@@ -82,8 +86,9 @@ def _mark_contact_loss(ax, ds, mu=None):
         rpm = np.asarray(ds.speed_rpm)
         label = ("contact loss (free flight)" if "backlash_m" in ds.attrs
                  else "teeth separate (linear model invalid)")
-        if any(lost_all.sizes[d] > 1 for d in extra):  # (the marks are the union)
-            label += ", on any curve"
+        joined = [_AXIS_NAMES.get(d, d) for d in extra if lost_all.sizes[d] > 1]
+        if joined:  # (the ticks are the union over these)
+            label += ", at any " + " or ".join(joined)
         ax.plot(rpm[lost], np.full(lost.sum(), ax.get_ylim()[1]), "|", color="red", ms=8,
                 clip_on=False, label=label)
         ax.legend(fontsize=8)  # (placed clear of the curves and of the ticks)

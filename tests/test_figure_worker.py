@@ -203,8 +203,8 @@ def test_more_torques_than_panels_are_spread_and_counted(inputs):
 
 def test_contact_loss_marks_say_when_they_join_curves(inputs):
     """The contact-loss ticks of a figure with several curves (three torques, two mu) are
-    the speeds where any curve loses contact, and the legend says so; on one curve's figure
-    they are that curve's."""
+    the speeds where any curve loses contact, and the legend says over what; on one curve's
+    figure they are that curve's."""
     import matplotlib.pyplot as plt
 
     from gearjax import plotting
@@ -213,7 +213,7 @@ def test_contact_loss_marks_say_when_they_join_curves(inputs):
     lost = ds["contact_loss"].copy(data=np.zeros(ds["contact_loss"].shape, bool))
     lost.loc[{"torque_n_m": 300.0, "mu": 0.1, "speed_rpm": 6000.0}] = True
     ds["contact_loss"] = lost
-    for data, suffix in ((ds, ", on any curve"),
+    for data, suffix in ((ds, ", at any torque or mu"),
                          (ds.sel(torque_n_m=300.0, mu=[0.1]), "")):
         ax = plotting.ptp_vs_speed(data)
         marks = [line for line in ax.get_lines() if line.get_marker() == "|"]
