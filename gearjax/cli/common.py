@@ -68,7 +68,7 @@ def load(args):
     from ..design import resolve_elasticity
     from ..gearfile import load_pair, load_preset
 
-    pair_file = (load_preset(args.preset) if args.preset is not None else load_pair(args.pair))
+    pair_file = load_preset(args.preset) if args.preset is not None else load_pair(args.pair)
     choice = getattr(args, "tooth_elasticity", None)
     if choice is not None:
         pair = pair_file.pair
