@@ -88,12 +88,8 @@ class DTEModel(eqx.Module):
         """``mean``: the stiffness's mean ``k_bar`` (N/m) if already known (it is computed
         otherwise, which needs the model's jump phases to be concrete)."""
         self.stiffness = stiffness
-        if mean is not None and not isinstance(mean, jax.core.Tracer):
-            value = np.asarray(mean)
-            if value.dtype.kind not in "iuf" or value.shape != () or not (
-                    np.isfinite(value) and value > 0):
-                raise GearInputError("mean", mean, "must be the mean mesh stiffness, a finite "
-                                     "number > 0 (N/m)")
+        if mean is not None:
+            check_positive_mean("mean", mean)
         self.mean_stiffness = mean_stiffness(stiffness) if mean is None else jnp.asarray(mean)
         if mean is None:  # (a stiffness of negative or NaN values: refused, not solved)
             check_positive_mean("stiffness", self.mean_stiffness)

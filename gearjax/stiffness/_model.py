@@ -13,6 +13,7 @@ from __future__ import annotations
 import abc
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike, Float
@@ -171,15 +172,16 @@ def mean_stiffness(model: StiffnessModel, order: int = 12) -> Array:
 
 
 def check_positive_mean(key: str, mean) -> None:
-    """Refuse a concrete mean stiffness that is not a finite number > 0 (N/m); a traced one
-    cannot be checked here (its concrete value was, where the model was built)."""
-    try:
-        value = np.asarray(mean, dtype=float)
-    except Exception:  # (traced)
+    """Refuse a concrete mean stiffness that is not one finite number > 0 (N/m), naming
+    ``key``; a traced one cannot be checked here (its concrete value was, where the model was
+    built)."""
+    if isinstance(mean, jax.core.Tracer):
         return
-    if value.shape != () or not (np.isfinite(value) and value > 0):
-        raise GearInputError(key, value.tolist(), "the mean mesh stiffness must be a finite "
-                             "number > 0 (N/m)")
+    value = np.asarray(mean)
+    if value.dtype.kind not in "iuf" or value.shape != () or not (
+            np.isfinite(value) and value > 0):
+        raise GearInputError(key, mean, "must be the mean mesh stiffness, a finite number > 0 "
+                             "(N/m)")
 
 
 def scale_to_mean(model: StiffnessModel, mean: ArrayLike) -> Scaled:

@@ -22,9 +22,9 @@ class EqualSharing(StiffnessModel):
     slots: tuple[int, ...] = eqx.field(static=True)
 
     def __init__(self, pair: GearPair, mean_stiffness):
+        check_positive_mean("mean_stiffness", mean_stiffness)
         self.pair = pair
         self.mean_stiffness = jnp.asarray(mean_stiffness, dtype=float)
-        check_positive_mean("mean_stiffness", self.mean_stiffness)
         self.slots = contact_slots(pair)
 
     def pair_stiffness(self, tau):
