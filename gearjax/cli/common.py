@@ -32,6 +32,12 @@ MAX_LIST = 1_000_000
 
 MAX_SPEED_RPM = 1e7
 """Fastest pinion speed any command accepts (rpm); the slowest is set by the substep limit."""
+SPEEDS_ALLOWED = f"speeds must lie in (0, {MAX_SPEED_RPM:g}] rpm"
+
+
+def speed_allowed(rpm: float) -> bool:
+    """Whether a pinion speed (rpm) is one a speed list may hold (:data:`SPEEDS_ALLOWED`)."""
+    return 0 < rpm <= MAX_SPEED_RPM
 
 
 class Parser(argparse.ArgumentParser):

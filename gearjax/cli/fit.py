@@ -8,7 +8,7 @@ import sys
 
 from ..errors import GearInputError
 from .common import (
-    MAX_SPEED_RPM,
+    SPEEDS_ALLOWED,
     add_friction_options,
     add_pair_options,
     add_stiffness_options,
@@ -20,6 +20,7 @@ from .common import (
     number,
     number_list,
     save_figure,
+    speed_allowed,
     torque,
 )
 
@@ -94,9 +95,8 @@ def run(args) -> None:
     if len(speeds) != len(args.trace):
         raise GearInputError("--speed-rpm", args.speed_rpm,
                              f"give one speed per --trace ({len(args.trace)} traces)")
-    if not all(0 < v <= MAX_SPEED_RPM for v in speeds):
-        raise GearInputError("--speed-rpm", args.speed_rpm,
-                             f"speeds must lie in (0, {MAX_SPEED_RPM:g}] rpm")
+    if not all(speed_allowed(v) for v in speeds):
+        raise GearInputError("--speed-rpm", args.speed_rpm, SPEEDS_ALLOWED)
     names, mu0, zeta, scale0, law, pair_file, torque_value, model = _setup(args)
     traces = []
     for path, rpm_value in zip(args.trace, speeds, strict=True):

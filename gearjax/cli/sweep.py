@@ -16,8 +16,8 @@ from ..errors import GearInputError
 from .common import (
     LOSS_ABOVE_INPUT,
     MAX_OUTPUT_BYTES,
-    MAX_SPEED_RPM,
     MAX_SWEEP_POINTS,
+    SPEEDS_ALLOWED,
     add_friction_options,
     add_pair_options,
     add_stiffness_options,
@@ -28,6 +28,7 @@ from .common import (
     number_list,
     quantity,
     range_or_list,
+    speed_allowed,
     warn,
 )
 from .contact import add_contact_options, contact_for
@@ -117,8 +118,8 @@ def run(args) -> None:
     explicit_contact = args.contact
     resolve_contact(args)
     n = integer("--samples-per-cycle", args.samples_per_cycle, 8, MAX_SAMPLES)
-    speeds = range_or_list("--speed-rpm", args.speed_rpm, valid=lambda v: 0 < v <= MAX_SPEED_RPM,
-                           allowed=f"speeds must lie in (0, {MAX_SPEED_RPM:g}] rpm")
+    speeds = range_or_list("--speed-rpm", args.speed_rpm, valid=speed_allowed,
+                           allowed=SPEEDS_ALLOWED)
     pair_file = load(args)
     law = friction_law(args, pair_file)
     mu_option, mu_text = friction_values(args, law, "0,0.1")
