@@ -193,8 +193,8 @@ def test_bad_sweep_arguments_api(pair, call, key, words):
 @pytest.mark.parametrize("mean", [-2e9, float("nan"), 0.0])
 def test_a_stiffness_without_a_positive_mean_is_refused(pair, mean):
     """A stiffness whose mean is not a finite number > 0 is refused where it is built (the
-    equal-sharing model) and where a model of it is (any stiffness: a scaled table of
-    negative values here), instead of being solved."""
+    equal-sharing model) and where a model of it is (any stiffness: a scaled equal-sharing
+    model here), instead of being solved."""
     from gearjax.dynamics import DTEModel
     from gearjax.stiffness import EqualSharing, Scaled
 

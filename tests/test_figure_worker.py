@@ -201,6 +201,13 @@ def test_more_torques_than_panels_are_spread_and_counted(inputs):
     plt.close(fig)
 
 
+def _lost_at(ds, **where):
+    """``ds`` with contact lost at the one point ``where`` (coordinate values) alone."""
+    lost = ds["contact_loss"].copy(data=np.zeros(ds["contact_loss"].shape, bool))
+    lost.loc[where] = True
+    return ds.assign(contact_loss=lost)
+
+
 def test_contact_loss_marks_say_when_they_join_curves(inputs):
     """The contact-loss ticks of a figure with several curves (three torques, two mu) are
     the speeds where any curve loses contact, and the legend says over what; on one curve's
@@ -209,10 +216,7 @@ def test_contact_loss_marks_say_when_they_join_curves(inputs):
 
     from gearjax import plotting
 
-    ds = inputs["ds"].copy()
-    lost = ds["contact_loss"].copy(data=np.zeros(ds["contact_loss"].shape, bool))
-    lost.loc[{"torque_n_m": 300.0, "mu": 0.1, "speed_rpm": 6000.0}] = True
-    ds["contact_loss"] = lost
+    ds = _lost_at(inputs["ds"], torque_n_m=300.0, mu=0.1, speed_rpm=6000.0)
     for data, suffix in ((ds, ", at any torque or mu"),
                          (ds.sel(torque_n_m=300.0, mu=[0.1]), "")):
         ax = plotting.ptp_vs_speed(data)
@@ -229,10 +233,7 @@ def test_the_legend_leaves_the_contact_loss_ticks_visible(inputs):
 
     from gearjax import plotting
 
-    ds = inputs["ds"].sel(torque_n_m=200.0)
-    lost = ds["contact_loss"].copy(data=np.zeros(ds["contact_loss"].shape, bool))
-    lost.loc[{"speed_rpm": 2000.0}] = True
-    ax = plotting.ptp_vs_speed(ds.assign(contact_loss=lost))
+    ax = plotting.ptp_vs_speed(_lost_at(inputs["ds"].sel(torque_n_m=200.0), speed_rpm=2000.0))
     ax.figure.canvas.draw()
     box = ax.get_legend().get_window_extent()
     mark = next(line for line in ax.get_lines() if line.get_marker() == "|")
